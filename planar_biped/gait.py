@@ -1,0 +1,241 @@
+"""The gait: one periodic step, its metrics and parameters, and its file (``planar_biped.gait`` v1).
+
+The file (DESIGN.md, contract) holds exactly one step: t = 0 just after the touchdown impact,
+the last sample just before the next touchdown; ``q, v, a`` (7 each, ``coordinates`` order),
+``u`` (4, joint order) and ``grf`` (F_x, F_z on the stance foot, zero in flight) satisfy the
+equations of motion of the URDF it names, so anyone can check it with plain Pinocchio. The
+next step is the same motion with the legs' roles swapped, shifted by ``step_length`` in x.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planar_biped.errors import GaitFileError
+from planar_biped.files import atomic_write_text
+
+FORMAT = "planar_biped.gait"
+VERSION = 1
+GAITS = ("walking", "running")
+METRICS = (
+    "cot", "w_stat", "w_imp", "w_mech_neg", "delta", "u_max", "u_max_hip", "u_max_knee",
+    "step_length", "step_frequency", "step_duration", "stance_duration", "flight_duration",
+)  # fmt: skip
+MIN_SAMPLES = 200
+
+
+def _frozen(x: Any, shape_tail: tuple[int, ...], name: str) -> np.ndarray:
+    arr = np.array(x, dtype=float)
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        expected = ", ".join(["samples", *map(str, shape_tail)])
+        raise GaitFileError(f"trajectory.{name} has shape {arr.shape}, expected ({expected})")
+    if not np.all(np.isfinite(arr)):
+        raise GaitFileError(f"trajectory.{name} holds NaN or infinite values")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One step sampled in time: t [s], q, v, a (n x 7), u (n x 4) [N m], grf (n x 2) [N]."""
+
+    coordinates: tuple[str, ...]
+    legs: tuple[tuple[str, str], tuple[str, str]]
+    feet: tuple[str, str]
+    t: np.ndarray
+    phase: tuple[str, ...]
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    u: np.ndarray
+    grf: np.ndarray
+    stance_leg: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", _frozen(self.t, (), "t"))
+        n = len(self.t)
+        for name, width in (("q", 7), ("v", 7), ("a", 7), ("u", 4), ("grf", 2)):
+            arr = _frozen(getattr(self, name), (width,), name)
+            if len(arr) != n:
+                raise GaitFileError(f"trajectory.{name} has {len(arr)} samples, t has {n}")
+            object.__setattr__(self, name, arr)
+        if n < 2 or np.any(np.diff(self.t) <= 0.0):
+            raise GaitFileError("trajectory.t must be strictly increasing with 2 or more samples")
+        if len(self.phase) != n or any(p not in ("stance", "flight") for p in self.phase):
+            raise GaitFileError("trajectory.phase must be 'stance' or 'flight' for every sample")
+        if len(self.coordinates) != 7:
+            raise GaitFileError("trajectory.coordinates must name 7 coordinates")
+
+    @property
+    def stance(self) -> np.ndarray:
+        """Boolean mask of the stance samples."""
+        return np.array([p == "stance" for p in self.phase])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "coordinates": list(self.coordinates),
+            "legs": [list(leg) for leg in self.legs],
+            "stance_leg": self.stance_leg,
+            "feet": list(self.feet),
+            "t": self.t.tolist(),
+            "phase": list(self.phase),
+            "q": self.q.tolist(),
+            "v": self.v.tolist(),
+            "a": self.a.tolist(),
+            "u": self.u.tolist(),
+            "grf": self.grf.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Trajectory:
+        try:
+            return cls(
+                coordinates=tuple(d["coordinates"]),
+                legs=(tuple(d["legs"][0]), tuple(d["legs"][1])),
+                feet=(d["feet"][0], d["feet"][1]),
+                t=d["t"],
+                phase=tuple(d["phase"]),
+                q=d["q"],
+                v=d["v"],
+                a=d["a"],
+                u=d["u"],
+                grf=d["grf"],
+                stance_leg=int(d.get("stance_leg", 0)),
+            )
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise GaitFileError(f"trajectory is malformed ({type(exc).__name__}: {exc})") from None
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic gait of a robot at an average speed [m/s], with its cost and its step.
+
+    ``converged`` is True only for a solver-converged point that also passed the dense
+    feasibility check; ``solver`` carries status, iterations and the worst violation.
+    """
+
+    gait: str
+    speed: float
+    c_P: float
+    mu: float
+    converged: bool
+    robot: dict[str, Any]
+    metrics: dict[str, float]
+    parameters: dict[str, Any]
+    trajectory: Trajectory
+    solver: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.gait not in GAITS:
+            raise GaitFileError(f"gait must be one of {GAITS}, got {self.gait!r}")
+        for key in ("speed", "c_P", "mu"):
+            value = getattr(self, key)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise GaitFileError(f"{key} must be a finite number, got {value!r}")
+        missing = [m for m in METRICS if m not in self.metrics]
+        if missing:
+            raise GaitFileError(f"metrics lack {', '.join(missing)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "gait": self.gait,
+            "speed": self.speed,
+            "c_P": self.c_P,
+            "mu": self.mu,
+            "converged": self.converged,
+            "robot": dict(self.robot),
+            "metrics": {k: float(v) for k, v in self.metrics.items()},
+            "parameters": self.parameters,
+            "solver": self.solver,
+            "trajectory": self.trajectory.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "gait") -> Gait:
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise GaitFileError(f"{source} is not a planar_biped gait file (format != {FORMAT!r})")
+        version = d.get("version")
+        if version != VERSION:
+            raise GaitFileError(
+                f"{source} is gait format version {version!r}; this planar_biped reads "
+                f"version {VERSION} (upgrade planar_biped or re-run the optimization)"
+            )
+        try:
+            robot = d["robot"]
+            if not all(k in robot for k in ("name", "urdf", "urdf_sha256", "mass")):
+                raise GaitFileError(f"{source}: robot needs name, urdf, urdf_sha256 and mass")
+            return cls(
+                gait=d["gait"],
+                speed=d["speed"],
+                c_P=d["c_P"],
+                mu=d["mu"],
+                converged=bool(d["converged"]),
+                robot=robot,
+                metrics={k: float(v) for k, v in d["metrics"].items()},
+                parameters=d["parameters"],
+                trajectory=Trajectory.from_dict(d["trajectory"]),
+                solver=d.get("solver", {}),
+            )
+        except GaitFileError as exc:
+            raise GaitFileError(f"{source}: {exc}") from None
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise GaitFileError(f"{source} is malformed ({type(exc).__name__}: {exc})") from None
+
+    def resolve_urdf(self, relative_to: Path | None = None) -> Path:
+        """The robot's URDF: a shipped name, a path, or a path beside the gait file.
+
+        Raises GaitFileError when it is missing or its sha256 differs from the file's record.
+        """
+        from planar_biped.robot import resolve_urdf
+
+        given = str(self.robot["urdf"])
+        candidates = [given]
+        if relative_to is not None and not Path(given).is_absolute():
+            candidates.append(str(relative_to / given))
+        path = None
+        for c in candidates:
+            try:
+                path = resolve_urdf(c)
+                break
+            except Exception:
+                continue
+        if path is None:
+            raise GaitFileError(f"the gait's URDF {given!r} was not found")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest != self.robot["urdf_sha256"]:
+            raise GaitFileError(
+                f"URDF {path} has changed since the gait was computed (sha256 differs); "
+                "re-run the optimization for this robot"
+            )
+        return path
+
+
+def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
+    """Write a gait file atomically."""
+    return atomic_write_text(path, json.dumps(gait.to_dict(), indent=1) + "\n")
+
+
+def load_gait(path: str | os.PathLike) -> Gait:
+    """Read and validate a gait file; any problem is a one-line :class:`GaitFileError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise GaitFileError(f"gait file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GaitFileError(f"cannot read gait file {path}: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise GaitFileError(f"{path} is not valid JSON (truncated or corrupted?): {exc}") from None
+    return Gait.from_dict(data, source=str(path))
