@@ -32,6 +32,45 @@ def _check_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _wait_until_interrupted() -> None:
+    """Block until Ctrl-C (KeyboardInterrupt); the live viewer serves in the meantime."""
+    import time
+
+    while True:
+        time.sleep(3600)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planar_biped.gait import load_gait
+    from planar_biped.robot import Robot
+
+    if args.steps < 1:
+        raise BadInput(f"replay: --steps must be >= 1, got {args.steps}")
+    gait = load_gait(args.gait)
+    robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
+    from planar_biped import viz
+
+    grf = not args.no_grf
+    if args.html is not None:
+        path = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, html=args.html)
+        print(path)
+        return 0
+    vis = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, live=True)
+    print(f"replaying {args.gait} at {vis.url()} (Ctrl-C to stop)", flush=True)
+    try:
+        _wait_until_interrupted()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server = getattr(vis.window, "server_proc", None)
+        if server is not None:
+            server.terminate()
+            server.wait(timeout=10)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="planar-biped",
@@ -43,6 +82,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check-robot", help="say whether a URDF is a usable planar biped")
     p.add_argument("urdf", help="URDF path or shipped robot name (e.g. human_five_link)")
     p.set_defaults(run=_check_robot)
+
+    p = sub.add_parser("replay", help="replay a gait in meshcat (live viewer or an HTML file)")
+    p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")
+    p.add_argument(
+        "--html",
+        metavar="FILE",
+        help="write one self-contained HTML file (no server, no network) instead of serving",
+    )
+    p.add_argument("--steps", type=int, default=6, help="number of steps to show (default 6)")
+    p.add_argument(
+        "--no-grf", action="store_true", help="do not draw the ground reaction force arrow"
+    )
+    p.set_defaults(run=_replay)
     return parser
 
 

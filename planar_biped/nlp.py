@@ -1,0 +1,166 @@
+"""A small named-variable wrapper around CasADi's IPOPT interface.
+
+Variables and constraints carry names, so a result can say which constraint is the worst
+violated; solver failure is data (:class:`Solution` with ``converged``, ``status``,
+``iterations``, ``max_violation``), never a pretend optimum.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass
+class _Block:
+    name: str
+    shape: tuple[int, int]
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What IPOPT returned: named variable values, status and feasibility."""
+
+    values: dict[str, np.ndarray]
+    objective: float
+    converged: bool
+    status: str
+    iterations: int
+    max_violation: float
+    worst_constraint: str
+    wall_time: float
+    x: np.ndarray = field(repr=False)
+
+
+class NLP:
+    """Collects named variables (SX), bounds and constraints; builds and runs IPOPT."""
+
+    def __init__(self) -> None:
+        self._vars: list[ca.SX] = []
+        self._blocks: list[_Block] = []
+        self._params: list[ca.SX] = []
+        self._param_names: list[str] = []
+        self._g: list[ca.SX] = []
+        self._g_names: list[str] = []
+        self._g_lower: list[np.ndarray] = []
+        self._g_upper: list[np.ndarray] = []
+        self.objective: ca.SX | None = None
+        self._solver = None
+
+    def variable(self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf):
+        """A (rows x cols) decision variable with elementwise bounds."""
+        x = ca.SX.sym(name, rows, cols)
+        self._vars.append(ca.vec(x))
+        size = rows * cols
+        self._blocks.append(
+            _Block(
+                name,
+                (rows, cols),
+                np.broadcast_to(np.asarray(lower, dtype=float).T.ravel(), (size,)).copy()
+                if np.ndim(lower)
+                else np.full(size, float(lower)),
+                np.broadcast_to(np.asarray(upper, dtype=float).T.ravel(), (size,)).copy()
+                if np.ndim(upper)
+                else np.full(size, float(upper)),
+            )
+        )
+        return x
+
+    def parameter(self, name: str) -> ca.SX:
+        p = ca.SX.sym(name)
+        self._params.append(p)
+        self._param_names.append(name)
+        return p
+
+    def constrain(self, name: str, expr: ca.SX, lower=0.0, upper=np.inf) -> None:
+        """lower <= expr <= upper, elementwise (expr any shape)."""
+        expr = ca.vec(expr)
+        n = expr.shape[0]
+        self._g.append(expr)
+        self._g_names += [name] * n
+        self._g_lower.append(np.full(n, float(lower)))
+        self._g_upper.append(np.full(n, float(upper)))
+
+    @property
+    def x(self) -> ca.SX:
+        return ca.vertcat(*self._vars)
+
+    @property
+    def g(self) -> ca.SX:
+        return ca.vertcat(*self._g)
+
+    def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Stack named values (column-major, as CasADi's vec) into one vector."""
+        parts = []
+        for b in self._blocks:
+            v = np.broadcast_to(np.asarray(values[b.name], dtype=float), b.shape)
+            parts.append(v.T.ravel())
+        return np.concatenate(parts)
+
+    def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        out, k = {}, 0
+        for b in self._blocks:
+            n = b.shape[0] * b.shape[1]
+            out[b.name] = np.asarray(x[k : k + n]).reshape(b.shape[1], b.shape[0]).T.squeeze()
+            k += n
+        return out
+
+    def function(self, name: str, outputs: dict[str, ca.SX]) -> ca.Function:
+        """A function (x, p) -> named outputs, for evaluating expressions at a solution."""
+        return ca.Function(
+            name, [self.x, ca.vertcat(*self._params)], list(outputs.values()),
+            ["x", "p"], list(outputs.keys()),
+        )  # fmt: skip
+
+    def build(self, options: dict | None = None) -> None:
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 1000,
+            "ipopt.tol": 1e-8,
+            "ipopt.constr_viol_tol": 1e-8,
+            "ipopt.acceptable_tol": 1e-6,
+            "ipopt.acceptable_iter": 10,
+            "ipopt.mu_strategy": "adaptive",
+        }
+        opts.update(options or {})
+        problem = {"x": self.x, "f": self.objective, "g": self.g, "p": ca.vertcat(*self._params)}
+        self._solver = ca.nlpsol("gait", "ipopt", problem, opts)
+        self._g_lo = np.concatenate(self._g_lower)
+        self._g_hi = np.concatenate(self._g_upper)
+        self._x_lo = np.concatenate([b.lower for b in self._blocks])
+        self._x_hi = np.concatenate([b.upper for b in self._blocks])
+
+    def solve(self, guess: np.ndarray, params: dict[str, float]) -> Solution:
+        if self._solver is None:
+            self.build()
+        p = np.array([params[n] for n in self._param_names], dtype=float)
+        x0 = np.clip(guess, self._x_lo, self._x_hi)
+        start = time.perf_counter()
+        result = self._solver(x0=x0, p=p, lbx=self._x_lo, ubx=self._x_hi, lbg=self._g_lo,
+                              ubg=self._g_hi)  # fmt: skip
+        wall = time.perf_counter() - start
+        stats = self._solver.stats()
+        x = np.asarray(result["x"]).ravel()
+        g = np.asarray(result["g"]).ravel()
+        violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)
+        violation = np.where(np.isfinite(violation), violation, np.inf)
+        worst = int(np.argmax(violation)) if violation.size else 0
+        status = str(stats.get("return_status", "unknown"))
+        return Solution(
+            values=self.unpack(x),
+            objective=float(result["f"]),
+            converged=bool(stats.get("success", False)),
+            status=status,
+            iterations=int(stats.get("iter_count", -1)),
+            max_violation=float(violation.max()) if violation.size else 0.0,
+            worst_constraint=self._g_names[worst] if violation.size else "",
+            wall_time=wall,
+            x=x,
+        )

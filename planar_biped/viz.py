@@ -1,0 +1,430 @@
+"""Replay a gait in meshcat: a live viewer, an inline notebook view, or one offline HTML file.
+
+Frames and units (DESIGN.md): world x forward, y to the robot's left, z up; the robot moves in
+the x-z plane; positions in [m], times in [s], forces in [N]. The camera looks from the robot's
+right side (from -y), so the robot walks from left to right on the screen.
+
+The gait file holds one step; :func:`steps_of` tiles it into consecutive steps (the legs' roles
+swapped every other step, each step shifted by the step length) and resamples it to a fixed
+frame rate. :func:`replay` draws those frames with Pinocchio's ``MeshcatVisualizer`` (the URDF's
+visual geometry), a ground plane, a marker on the stance foot and, optionally, the ground
+reaction force as an arrow from the stance foot.
+
+The offline HTML file needs no server and no network: meshcat's commands are recorded in memory
+and written with the installed three.js bundle (``meshcat/viewer/dist/main.min.js``) inlined.
+meshcat and ``pinocchio.visualize`` are imported lazily, so the core package imports without
+them.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as html_lib
+import json
+import os
+import webbrowser
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from planar_biped.errors import BadInput
+from planar_biped.files import atomic_write_text
+
+if TYPE_CHECKING:
+    from planar_biped.gait import Gait
+    from planar_biped.robot import Robot
+
+ROOT = "planar_biped"  # every object this module draws lives under /meshcat/planar_biped
+GRF_SCALE = 1e-3  # default arrow length per newton [m/N]: 1 mm per N
+_TINY = 1e-6  # scale of a hidden object (zero scale makes three.js matrices singular)
+
+GROUND_COLOR = 0xC8BC96  # sand
+GROUND_LINE_COLOR = 0x7A6E50
+MARKER_COLOR = 0xFFB000  # amber: distinct from the URDF's grey, red and blue
+GRF_COLOR = 0x20A040  # green
+BACKGROUND_TOP = [0.92, 0.95, 1.0]
+BACKGROUND_BOTTOM = [0.72, 0.80, 0.90]
+
+
+class Frames(NamedTuple):
+    """A replay resampled at a fixed frame rate; unpacks as ``t, q, stance_foot, grf``.
+
+    ``t`` (n,) gait time [s] of each frame; ``q`` (n, 7) configurations ``[x, z, pitch,
+    joints]`` ([m], [rad]); ``stance_foot`` (n, 2) world (x, z) of the stance foot [m], NaN in
+    flight; ``grf`` (n, 2) ground reaction force (F_x, F_z) on the stance foot [N], world
+    frame, zero in flight.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    stance_foot: np.ndarray
+    grf: np.ndarray
+
+
+def steps_of(
+    gait: Gait,
+    steps: int,
+    *,
+    fps: float = 30.0,
+    slowdown: float = 1.0,
+    robot: Robot | None = None,
+) -> Frames:
+    """Tile the gait's one step into ``steps`` consecutive steps, resampled at ``fps``.
+
+    Step k (k = 0 .. steps-1) is the stored step with the legs' roles swapped when k is odd
+    (``robot.swap_legs`` on q: hips and knees exchanged), shifted by ``k * step_length`` in x
+    and by ``k * step_duration`` in time (``gait.metrics``, [m] and [s]). Frame i shows the gait
+    at time ``t_i = i / (fps * slowdown)`` [s], so played at ``fps`` frames per second the
+    replay runs ``slowdown`` times slower than real time (1: real time). The frames cover
+    ``[0, steps * step_duration]`` with both ends: ``round(steps * step_duration * fps *
+    slowdown) + 1`` frames. q and the force are interpolated linearly between the samples.
+
+    The stance leg of step k is ``(trajectory.stance_leg + k) % 2``; its foot position comes
+    from the forward kinematics of the tiled q.
+    """
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise BadInput(f"steps must be a whole number >= 1, got {steps!r}")
+    for name, value in (("fps", fps), ("slowdown", slowdown)):
+        if not np.isfinite(value) or value <= 0.0:
+            raise BadInput(f"{name} must be a positive number, got {value!r}")
+    step_length = float(gait.metrics["step_length"])
+    step_duration = float(gait.metrics["step_duration"])
+    if not np.isfinite(step_length) or not np.isfinite(step_duration) or step_duration <= 0.0:
+        raise BadInput(
+            f"gait metrics step_length={step_length!r} m, step_duration={step_duration!r} s "
+            "cannot be replayed (need finite values and a positive duration)"
+        )
+    if robot is None:
+        from planar_biped.robot import Robot
+
+        robot = Robot(gait.resolve_urdf())
+    traj = gait.trajectory
+    t_sample = traj.t - traj.t[0]
+    stance_sample = traj.stance.astype(float)
+
+    n = int(round(steps * step_duration * fps * slowdown)) + 1
+    t = np.arange(n) / (fps * slowdown)
+    k = np.minimum((t / step_duration + 1e-9).astype(int), steps - 1)
+    tau = t - k * step_duration  # time within the step [s]
+
+    q_one = np.column_stack([np.interp(tau, t_sample, traj.q[:, j]) for j in range(7)])
+    grf = np.column_stack([np.interp(tau, t_sample, traj.grf[:, j]) for j in range(2)])
+    in_stance = np.interp(tau, t_sample, stance_sample) >= 0.5
+
+    q = q_one.copy()
+    odd = k % 2 == 1
+    if np.any(odd):
+        q[odd] = (robot.swap_matrix @ q_one[odd].T).T
+    q[:, 0] += k * step_length
+
+    stance_foot = np.full((n, 2), np.nan)
+    for i in range(n):
+        if in_stance[i]:
+            stance_foot[i] = robot.foot_position(q[i], (traj.stance_leg + int(k[i])) % 2)
+    grf[~in_stance] = 0.0
+    return Frames(t=t, q=q, stance_foot=stance_foot, grf=grf)
+
+
+# ---- meshcat plumbing --------------------------------------------------------------------
+def _import_viz() -> Any:
+    """meshcat (with its animation and geometry modules) or a one-line BadInput."""
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        import meshcat.transformations
+        import pinocchio.visualize  # noqa: F401
+        import umsgpack  # noqa: F401
+    except ImportError as exc:
+        missing = exc.name or "meshcat"
+        raise BadInput(
+            f"replay needs meshcat and {missing} is not importable: "
+            "pip install 'meshcat>=0.3.2' (part of planar-biped's viz dependencies)"
+        ) from None
+    return meshcat
+
+
+class _RecordingWindow:
+    """A meshcat window that keeps the packed commands in memory instead of sending them."""
+
+    def __init__(self) -> None:
+        self.commands: list[bytes] = []
+
+    def send(self, command: Any) -> None:
+        import umsgpack
+
+        self.commands.append(umsgpack.packb(command.lower()))
+
+
+def _viewer_js() -> str:
+    """The installed meshcat three.js bundle, safe to inline in a <script> element."""
+    meshcat = _import_viz()
+    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    try:
+        js = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise BadInput(f"meshcat's viewer bundle is missing ({path}): {exc}") from None
+    return js.replace("</script", "<\\/script")
+
+
+def _recorded_html(commands: list[bytes], title: str) -> str:
+    """One self-contained HTML page that replays recorded meshcat commands (no network)."""
+    encoded = json.dumps([base64.b64encode(c).decode("ascii") for c in commands])
+    caption = html_lib.escape(title)
+    return (
+        "<!DOCTYPE html>\n<html><head><meta charset=utf-8>"
+        f"<title>{caption}</title>"
+        "<style>body{margin:0;overflow:hidden}"
+        "#meshcat-pane{width:100vw;height:100vh;overflow:hidden}"
+        "#caption{position:absolute;left:8px;top:6px;font:13px sans-serif;color:#223;"
+        "pointer-events:none}</style></head>\n<body><div id=meshcat-pane></div>"
+        f"<div id=caption>{caption}</div>\n"
+        f"<script>{_viewer_js()}</script>\n"
+        "<script>\n"
+        'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+        f"var commands = {encoded};\n"
+        "for (const c of commands) {\n"
+        "  const s = atob(c); const b = new Uint8Array(s.length);\n"
+        "  for (let i = 0; i < s.length; i++) b[i] = s.charCodeAt(i);\n"
+        "  viewer.handle_command_bytearray(b);\n"
+        "}\n"
+        "</script></body></html>\n"
+    )
+
+
+def _rotation_y_to(direction_xz: np.ndarray) -> np.ndarray:
+    """A 3x3 rotation taking meshcat's cylinder axis (+y) to the world x-z direction given."""
+    phi = float(np.arctan2(direction_xz[0], direction_xz[1]))  # angle from +z toward +x
+    c, s = np.cos(phi), np.sin(phi)
+    rot_y = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    rot_x = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # +y -> +z
+    return rot_y @ rot_x
+
+
+def _pose(position_xyz: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray:
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    T[:3, 3] = position_xyz
+    return T
+
+
+def _camera_targets(frames: Frames, gait: Gait) -> np.ndarray:
+    """World (x, y, z) the camera orbits at each frame: following the robot at its mean speed."""
+    step_length = float(gait.metrics["step_length"])
+    step_duration = float(gait.metrics["step_duration"])
+    x0 = float(frames.q[0, 0])
+    x = x0 + (step_length / step_duration) * frames.t
+    z = np.full_like(x, 0.75)
+    return np.column_stack([x, np.zeros_like(x), z])
+
+
+def _build_scene(
+    vis: Any,
+    robot: Robot,
+    frames: Frames,
+    gait: Gait,
+    *,
+    fps: float,
+    grf: bool,
+    grf_scale: float,
+    follow: bool,
+) -> None:
+    """Draw the robot, ground, stance marker, force arrow and camera, and the animation."""
+    import meshcat.animation
+    import meshcat.geometry as mg
+    import pinocchio as pin
+    from pinocchio.visualize import MeshcatVisualizer
+
+    vis[ROOT].delete()
+    visual = pin.buildGeomFromUrdf(
+        robot.model,
+        str(robot.urdf_path),
+        pin.GeometryType.VISUAL,
+        None,
+        [str(robot.urdf_path.parent)],
+    )
+    viz = MeshcatVisualizer(robot.model, visual, visual)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(f"{ROOT}/robot")
+
+    vis["/Background"].set_property("top_color", BACKGROUND_TOP)
+    vis["/Background"].set_property("bottom_color", BACKGROUND_BOTTOM)
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+
+    # ground: a thin wide box with its top at z = -1 mm, and a line every half metre
+    x_lo = float(np.min(frames.q[:, 0])) - 2.0
+    x_hi = float(np.max(frames.q[:, 0])) + 2.0
+    ground = vis[f"{ROOT}/ground"]
+    ground["plane"].set_object(
+        mg.Box([x_hi - x_lo, 2.0, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR)
+    )
+    ground["plane"].set_transform(_pose(np.array([(x_lo + x_hi) / 2, 0.0, -0.011])))
+    line_material = mg.MeshLambertMaterial(color=GROUND_LINE_COLOR)
+    for i, x in enumerate(np.arange(np.ceil(x_lo * 2) / 2, x_hi, 0.5)):
+        ground[f"line{i}"].set_object(mg.Box([0.01, 2.0, 0.002]), line_material)
+        ground[f"line{i}"].set_transform(_pose(np.array([x, 0.0, -0.0005])))
+
+    marker = vis[f"{ROOT}/stance_foot"]
+    marker.set_object(mg.Sphere(0.035), mg.MeshLambertMaterial(color=MARKER_COLOR))
+    arrow_shaft = vis[f"{ROOT}/grf/shaft"]
+    arrow_head = vis[f"{ROOT}/grf/head"]
+    if grf:
+        grf_material = mg.MeshLambertMaterial(color=GRF_COLOR)
+        arrow_shaft.set_object(mg.Cylinder(1.0, 0.012), grf_material)  # unit length along y
+        arrow_head.set_object(
+            mg.Cylinder(0.08, radiusTop=0.0, radiusBottom=0.03), grf_material
+        )  # cone, tip at +y
+
+    camera = vis["/Cameras/default"]
+    camera["rotated/<object>"].set_property("position", [0.0, 0.35, 3.0])  # (x, z, -y)
+
+    targets = _camera_targets(frames, gait)
+    anim = meshcat.animation.Animation(default_framerate=fps)
+    real = viz.viewer
+    for i in range(len(frames.t)):
+        with anim.at_frame(real, i) as frame:
+            viz.viewer = frame
+            viz.display(frames.q[i])
+            foot = frames.stance_foot[i]
+            shown = bool(np.all(np.isfinite(foot)))
+            foot_xyz = np.array([foot[0], 0.0, foot[1]]) if shown else np.zeros(3)
+            frame[f"{ROOT}/stance_foot"].set_transform(_pose(foot_xyz))
+            frame[f"{ROOT}/stance_foot"].set_property(
+                "scale", "vector3", [1.0, 1.0, 1.0] if shown else [_TINY] * 3
+            )
+            if grf:
+                _arrow_frame(frame, foot_xyz, frames.grf[i] if shown else np.zeros(2), grf_scale)
+            if follow:
+                frame["/Cameras/default"].set_transform(_pose(targets[i]))
+    viz.viewer = real
+    # the first frame also as the static scene (shown before the animation starts)
+    viz.display(frames.q[0])
+    camera.set_transform(_pose(targets[0]))
+    real.set_animation(anim, play=True, repetitions=1000)
+
+
+def _arrow_frame(frame: Any, foot_xyz: np.ndarray, force_xz: np.ndarray, scale: float) -> None:
+    """Place the force arrow of one animation frame: from the foot, along F, |F| * scale long."""
+    magnitude = float(np.hypot(force_xz[0], force_xz[1]))
+    length = magnitude * scale  # [m]
+    if length < 1e-4:
+        for part in ("shaft", "head"):
+            frame[f"{ROOT}/grf/{part}"].set_transform(_pose(foot_xyz))
+            frame[f"{ROOT}/grf/{part}"].set_property("scale", "vector3", [_TINY] * 3)
+        return
+    direction = np.asarray(force_xz, dtype=float) / magnitude
+    rotation = _rotation_y_to(direction)
+    d3 = np.array([direction[0], 0.0, direction[1]])
+    frame[f"{ROOT}/grf/shaft"].set_transform(_pose(foot_xyz + d3 * length / 2, rotation))
+    frame[f"{ROOT}/grf/shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
+    frame[f"{ROOT}/grf/head"].set_transform(_pose(foot_xyz + d3 * (length + 0.04), rotation))
+    frame[f"{ROOT}/grf/head"].set_property("scale", "vector3", [1.0, 1.0, 1.0])
+
+
+def _title(gait: Gait, steps: int) -> str:
+    m = gait.metrics
+    return (
+        f"{gait.robot.get('name', 'robot')}: {gait.gait} at {gait.speed:.2f} m/s, "
+        f"step {m['step_length']:.3f} m / {m['step_duration']:.3f} s, cot {m['cot']:.4f}, "
+        f"{steps} steps"
+    )
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A recorded, self-contained replay: ``.html`` (one page, no network) and its frames.
+
+    In Jupyter it displays inline (an ``<iframe srcdoc>``); :meth:`save` writes the page.
+    """
+
+    html: str
+    frames: Frames
+    fps: float
+
+    @property
+    def duration(self) -> float:
+        """Playback length of the animation [s]."""
+        return (len(self.frames.t) - 1) / self.fps
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the page to ``path`` atomically; returns the path."""
+        try:
+            return atomic_write_text(path, self.html)
+        except OSError as exc:
+            raise BadInput(f"cannot write the replay HTML to {path}: {exc}") from None
+
+    def _repr_html_(self, height: int = 420) -> str:
+        srcdoc = self.html.replace("&", "&amp;").replace('"', "&quot;")
+        return (
+            f'<iframe srcdoc="{srcdoc}" style="width:100%;height:{height}px;border:none"></iframe>'
+        )
+
+
+def replay(
+    gait: Gait,
+    *,
+    steps: int = 6,
+    robot: Robot | None = None,
+    grf: bool = True,
+    html: str | os.PathLike | None = None,
+    viewer: Any | None = None,
+    live: bool = False,
+    open_browser: bool = False,
+    fps: float = 30.0,
+    slowdown: float = 1.0,
+    grf_scale: float = GRF_SCALE,
+    follow: bool = True,
+) -> Any:
+    """Replay ``steps`` steps of a gait in meshcat, seen from the robot's right side.
+
+    - ``html=path``: no server at all; the scene and animation are recorded in memory and
+      written (atomically) as ONE self-contained HTML file (three.js inlined, no http(s)
+      fetch, no CDN). Returns the :class:`~pathlib.Path`.
+    - ``live=True`` or ``viewer=<meshcat.Visualizer>``: draws into that viewer (a new one
+      starts ``meshcat-server`` on 127.0.0.1 and prints its URL). Returns the Visualizer;
+      stop a server it started with ``vis.window.server_proc.terminate()``.
+    - otherwise: returns a :class:`Replay` (``.html``, ``.save(path)``), which a Jupyter
+      notebook displays inline.
+
+    The robot is ``Robot(gait.resolve_urdf())`` unless given; its URDF visual geometry is
+    drawn by Pinocchio's ``MeshcatVisualizer``. A sphere marks the stance foot; with
+    ``grf`` the ground reaction force is an arrow from the stance foot along F, ``grf_scale``
+    [m/N] long per newton (default 1 mm per N). ``fps`` [1/s] is the frame rate, the
+    animation plays ``slowdown`` times slower than real time, and with ``follow`` the camera
+    moves along x at the gait's mean speed. ``open_browser`` opens the HTML file or the live
+    viewer's URL in a web browser.
+    """
+    meshcat = _import_viz()
+    if html is not None and (live or viewer is not None):
+        raise BadInput("replay: give either html=<file> or live=True / viewer=..., not both")
+    if robot is None:
+        from planar_biped.robot import Robot
+
+        robot = Robot(gait.resolve_urdf())
+    if not np.isfinite(grf_scale) or grf_scale <= 0.0:
+        raise BadInput(f"grf_scale must be a positive number [m/N], got {grf_scale!r}")
+    frames = steps_of(gait, steps, fps=fps, slowdown=slowdown, robot=robot)
+    options = {"fps": fps, "grf": grf, "grf_scale": grf_scale, "follow": follow}
+
+    if html is None and (live or viewer is not None):
+        vis = viewer if viewer is not None else meshcat.Visualizer()
+        _build_scene(vis, robot, frames, gait, **options)
+        if open_browser:
+            vis.open()
+        return vis
+
+    window = _RecordingWindow()
+    _build_scene(meshcat.Visualizer(window=window), robot, frames, gait, **options)
+    recorded = Replay(
+        html=_recorded_html(window.commands, _title(gait, steps)), frames=frames, fps=fps
+    )
+    if html is None:
+        return recorded
+    path = recorded.save(html)
+    if open_browser:
+        webbrowser.open(Path(path).resolve().as_uri())
+    return path

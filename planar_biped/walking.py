@@ -1,0 +1,231 @@
+"""Optimal walking: the reduced (HZD) nonlinear program of paper section 3 for one speed.
+
+Decision variables: the Bézier control points alpha_2 .. alpha_M of the four joints, theta-
+and the slacks of max(., 0) in eq. (6). The HZD invariance conditions fix the rest
+(Westervelt et al. 2007, Thm. 6.2 and section 6.3.1):
+
+- configuration: alpha_0 = R alpha_M (the relabelled pre-impact joints), and
+  theta+ = theta- - c_b . alpha_M + c_b . alpha_0 (the pitch is continuous);
+- velocity: alpha_1 = alpha_0 + (theta- - theta+) / M * qb_dot+ / theta_dot+ with
+  (theta_dot+, qb_dot+) the relabelled post-impact velocity of a unit pre-impact theta_dot.
+
+The periodic orbit is closed-form (DESIGN.md physics notes): with L+ = delta L- and
+d(L^2 / 2) / dtheta = kappa2 / kappa1,
+
+    (L-)^2 (1 - delta^2) = 2 int_{theta+}^{theta-} kappa2 / kappa1 dtheta,
+
+evaluated by Gauss-Legendre quadrature, L(theta)^2 at the nodes by the cumulative matrix, the
+step time as int dtheta / theta_dot. The cost of transport (eq. 6) is the quadrature of
+max(c_P u^2 + u qb_dot, 0) dt over the step, divided by m g l_step; the max(., 0) is exact
+through slack variables sigma >= 0, sigma >= integrand (an epigraph), not a smoothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planar_biped.bezier import fit_bezier
+from planar_biped.nlp import NLP, Solution
+from planar_biped.quadrature import gauss_legendre
+from planar_biped.robot import Robot
+from planar_biped.zero_dynamics import RobotFunctions, StanceZeroDynamics
+
+MIN_THETA_DOT = 0.2  # [rad/s] lower bound of theta_dot along the step (monotonic phase)
+SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-step, shaped 4 s (1 - s)
+MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
+MIN_LIFTOFF_SPEED = 0.01  # [m/s] upward speed of the released foot after the impact
+
+
+@dataclass(frozen=True)
+class WalkingOrbit:
+    """The parameters that rebuild a walking orbit: Bézier points and the orbit's L-."""
+
+    alpha: np.ndarray  # 4 x (M + 1)
+    theta_plus: float
+    theta_minus: float
+    L_minus: float  # [kg m^2/s] angular momentum about the stance foot before impact
+    delta: float
+
+    def to_dict(self) -> dict:
+        return {
+            "alpha": self.alpha.tolist(),
+            "theta_plus": self.theta_plus,
+            "theta_minus": self.theta_minus,
+            "L_minus": self.L_minus,
+            "delta": self.delta,
+            "phase_variable": "theta = pitch + hip_0 + knee_0 / 2",
+        }
+
+
+class WalkingProblem:
+    """The walking NLP for one robot, Bézier degree and quadrature size; solve per speed."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        degree: int = 6,
+        nodes: int = 30,
+        functions: RobotFunctions | None = None,
+    ) -> None:
+        self.robot = robot
+        self.degree = degree
+        self.functions = functions or RobotFunctions(robot)
+        self.zd = StanceZeroDynamics(self.functions, degree)
+        self.quadrature = gauss_legendre(nodes)
+        self._build()
+
+    def _build(self) -> None:
+        robot, zd, Q = self.robot, self.zd, self.quadrature
+        fn, M, N = self.functions, self.degree, Q.size
+        m, g = robot.mass, robot.gravity_acceleration
+        c_b = ca.DM(zd.c_b)
+        R_b = ca.DM(zd.swap_joints())
+        P = ca.DM(robot.swap_matrix)
+        nlp = NLP()
+        speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
+        knee_lower = np.full((4, M - 1), -1.6)
+        knee_upper = np.full((4, M - 1), 1.6)
+        for leg in robot.legs:  # knees not hyperextended: Bézier convex hull, sign * q >= 0
+            row = leg.knee_index - 3
+            if leg.knee_sign > 0:
+                knee_lower[row], knee_upper[row] = 0.0, 2.5
+            else:
+                knee_lower[row], knee_upper[row] = -2.5, 0.0
+        A = nlp.variable("alpha", 4, M - 1, knee_lower, knee_upper)
+        th_m = nlp.variable("theta_minus", 1, 1, 0.02, 1.2)
+        sigma = nlp.variable("slack", 4, N, 0.0, np.inf)
+
+        alpha_M = A[:, -1]
+        alpha_0 = R_b @ alpha_M
+        th_p = th_m - ca.dot(c_b, alpha_M) + ca.dot(c_b, alpha_0)
+        span = th_m - th_p
+        # pre-impact state for a unit theta_dot (alpha_1 does not enter at s = 1)
+        pre = zd.node(1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, 1.0)
+        q_m, v_m, k1_m, foot1_m = pre[0], pre[1], pre[5], pre[7]
+        v_plus, impulse, foot0_vel = fn.impact(q_m, v_m)
+        v_rel = P @ v_plus
+        omega_b = v_rel[3:]
+        omega_th = v_rel[2] + ca.dot(c_b, omega_b)  # theta_dot+ per unit theta_dot-
+        alpha_1 = alpha_0 + span / M * omega_b / omega_th
+        alpha = ca.horzcat(alpha_0, alpha_1, A)
+        L_unit_minus = 1 / k1_m
+        delta = fn.momentum(q_m, v_plus, foot1_m) / L_unit_minus
+
+        units = [zd.unit(float(s), alpha, th_p, th_m) for s in Q.nodes]
+        k1 = ca.vertcat(*[o[8] for o in units])
+        k2 = ca.vertcat(*[o[9] for o in units])
+        ratio = k2 / k1
+        integral = span * ca.dot(ca.DM(Q.weights), ratio)
+        L2_minus = 2 * integral / (1 - delta**2)
+        L2 = delta**2 * L2_minus + 2 * span * (ca.DM(Q.cumulative) @ ratio)
+        th_dot = k1 * ca.sqrt(ca.fmax(L2, 1e-9))
+        step_time = span * ca.dot(ca.DM(Q.weights), 1 / th_dot)
+        step_length = foot1_m[0]
+
+        energy_rate = []  # [J/rad] electric power / theta_dot, per joint and node
+        mech_rate = []
+        for k, o in enumerate(units):
+            q, v_dir, _, _, u_g, u_v, F_g, F_v, _, _, foot1 = o
+            u = u_g + th_dot[k] ** 2 * u_v
+            F = F_g + th_dot[k] ** 2 * F_v
+            qb_rate = v_dir[3:]  # d q_b / d theta
+            mech = u * qb_rate  # [J/rad] mechanical power / theta_dot
+            energy_rate.append(c_P * u**2 / th_dot[k] + mech)
+            mech_rate.append(mech)
+            s = Q.nodes[k]
+            nlp.constrain("ground force F_z >= 0", F[1] / (m * g))
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / (m * g))
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / (m * g))
+            nlp.constrain("swing foot above ground", foot1[1] - SWING_CLEARANCE * 4 * s * (1 - s))
+        for s, L2_end in ((0.0, delta**2 * L2_minus), (1.0, L2_minus)):  # step ends
+            o = zd.unit(s, alpha, th_p, th_m)
+            F = o[6] + o[8] ** 2 * ca.fmax(L2_end, 0) * o[7]
+            nlp.constrain("ground force F_z >= 0", F[1] / (m * g))
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / (m * g))
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / (m * g))
+        energy_rate = ca.horzcat(*energy_rate)  # 4 x N
+        nlp.constrain("slack >= electric power", sigma - energy_rate)
+        nlp.constrain("theta_dot > 0", th_dot**2 - MIN_THETA_DOT**2)
+        nlp.constrain("kappa1 > 0", 1 / k1)
+        nlp.constrain("orbit integral > 0", integral / (m * g))
+        nlp.constrain("delta^2 < 1", 1 - delta**2, 1e-3)
+        nlp.constrain("delta > 0", delta)
+        nlp.constrain("theta_dot+ > 0", omega_th)
+        nlp.constrain("touchdown impulse Lambda_z > 0", impulse[1] / m, MIN_IMPULSE)
+        nlp.constrain("impulse friction", (mu * impulse[1] - impulse[0]) / m)
+        nlp.constrain("impulse friction", (mu * impulse[1] + impulse[0]) / m)
+        nlp.constrain("released foot lifts off", foot0_vel[1], MIN_LIFTOFF_SPEED)
+        for leg in robot.legs:  # alpha_1 is computed, so its knee entries are constraints
+            row = leg.knee_index - 3
+            nlp.constrain("knee not hyperextended", leg.knee_sign * alpha_1[row])
+        nlp.constrain("swing foot touches down at theta-", foot1_m[1], 0.0, 0.0)
+        nlp.constrain("step length > 0", step_length, 0.05)
+        nlp.constrain("average speed", step_length - speed * step_time, 0.0, 0.0)
+        work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
+        nlp.objective = work / (m * g * step_length)
+        mech = ca.horzcat(*mech_rate)
+        self.outputs = nlp.function(
+            "walking_outputs",
+            {
+                "alpha": alpha,
+                "theta_plus": th_p,
+                "theta_minus": th_m,
+                "L_minus": ca.sqrt(ca.fmax(L2_minus, 0)),
+                "delta": delta,
+                "step_time": step_time,
+                "step_length": step_length,
+                "energy_rate": energy_rate,
+                "cot": nlp.objective,
+                "positive_work": span
+                * ca.sum1(ca.fmax(mech, 0))
+                @ ca.DM(Q.weights)
+                / (m * g * step_length),
+            },
+        )
+        nlp.build()
+        self.nlp = nlp
+
+    def guess(self, speed: float) -> np.ndarray:
+        """A simple symmetric gait as the initial point: straight-ish legs, swing knee bent."""
+        thigh, shank = self.robot.segment_lengths()[0]
+        leg = thigh + shank
+        step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8))
+        phi = np.arcsin(min(0.45 * step / leg, 0.9))
+        pitch, knee = 0.12, 0.15
+        s = np.linspace(0, 1, 60)
+        stance_angle = -phi + 2 * phi * s
+        swing_angle = phi - 2 * phi * s
+        swing_knee = knee + 0.9 * np.sin(np.pi * s) ** 2
+        curves = np.zeros((4, s.size))
+        for leg_k, angle, knee_k in ((0, stance_angle, np.full_like(s, knee)),
+                                     (1, swing_angle, swing_knee)):  # fmt: skip
+            lg = self.robot.legs[leg_k]
+            curves[lg.hip_index - 3] = lg.hip_sign * (angle - pitch - knee_k / 2)
+            curves[lg.knee_index - 3] = lg.knee_sign * knee_k
+        alpha = fit_bezier(curves, s, self.degree)
+        values = {"alpha": alpha[:, 2:], "theta_minus": phi, "slack": np.zeros((4, 30))}
+        values["slack"] = np.zeros((4, self.quadrature.size))
+        x = self.nlp.pack(values)
+        rate = np.asarray(self.outputs(x, [speed, 0.01, 0.8])[7])
+        values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
+        return self.nlp.pack(values)
+
+    def solve(
+        self, speed: float, *, c_P: float, mu: float = 0.8, guess: np.ndarray | None = None
+    ) -> tuple[Solution, WalkingOrbit]:
+        """Run IPOPT at one speed [m/s]; returns the raw solution and its orbit parameters."""
+        x0 = self.guess(speed) if guess is None else guess
+        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu})
+        out = self.outputs(solution.x, [speed, c_P, mu])
+        orbit = WalkingOrbit(
+            alpha=np.asarray(out[0]),
+            theta_plus=float(out[1]),
+            theta_minus=float(out[2]),
+            L_minus=float(out[3]),
+            delta=float(out[4]),
+        )
+        return solution, orbit

@@ -1,0 +1,155 @@
+"""Hybrid zero dynamics of the stance phase and the touchdown impact, as CasADi functions.
+
+Stance (paper section 2.3, eq. 4): leg 0 is the stance leg, its foot pinned at the world
+origin. The phase variable is the virtual stance-leg angle
+
+    theta = pitch + hip_0 + knee_0 / 2          (rotations about +y, [rad]),
+
+the angle from the vertical of the line foot -> hip for equal thigh and shank (and close to
+it otherwise). It is linear in q, increases as the hip passes over the foot, and is absolute:
+rotating the whole robot about the foot changes theta and nothing else, so the kinetic energy
+does not depend on it and its conjugate momentum is the angular momentum L about the stance
+foot. On the zero dynamics the joints follow the virtual constraints q_b = h_d(alpha, s),
+s = (theta - theta+) / (theta- - theta+), and
+
+    theta_dot = kappa1(theta) L,   L_dot = kappa2(theta) = m g (x_com - x_foot),
+
+with 1/kappa1 the angular momentum about the foot per unit theta_dot. Everything here is
+evaluated on the 7-DOF free model with the foot's 2-row constraint (the symbolic mirror of
+Pinocchio in :mod:`planar_biped.symbolic`), so the same formulas serve the optimizer (exact
+derivatives) and the dense evaluation of a gait.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planar_biped.bezier import bezier
+from planar_biped.robot import Robot
+from planar_biped.symbolic import SymbolicModel
+
+
+def phase_weights(robot: Robot) -> np.ndarray:
+    """c_b (4,) with theta = pitch + c_b . q_b for stance leg 0 (URDF axis signs applied)."""
+    c = np.zeros(4)
+    leg = robot.legs[0]
+    c[leg.hip_index - 3] = leg.hip_sign
+    c[leg.knee_index - 3] = 0.5 * leg.knee_sign
+    return c
+
+
+class RobotFunctions:
+    """CasADi functions of the 7-DOF model: kinematics, dynamics, momentum, impact.
+
+    ``kinematics(q) -> (foot0 (2), foot1 (2), com (2))`` world x-z [m];
+    ``dynamics(q, v) -> (M, h, J0, J1, J0dot v, J1dot v)``; ``momentum(q, v, point) -> L``
+    [kg m^2/s] about a world (x, z) point; ``impact(q, v-) -> (v+, Lambda (2) [N s], foot0
+    velocity after)`` for foot 1 touching down (rigid, inelastic; Westervelt et al. 2007,
+    section 3.4.2). ``centroidal(q, v) -> (com velocity (2), L about the COM)``.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        sym = SymbolicModel(robot.model)
+        q, v = sym.q, ca.SX.sym("v", 7)
+        point = ca.SX.sym("point", 2)
+        feet = [sym.frame_position(leg.foot_frame_id)[[0, 2]] for leg in robot.legs]
+        com = sym.com()[[0, 2]]
+        self.kinematics = ca.Function("kinematics", [q], [feet[0], feet[1], com])
+        J = [ca.jacobian(f, q) for f in feet]
+        drift = [ca.jtimes(Jk @ v, q, v) for Jk in J]
+        M, h = sym.mass_matrix(), sym.nonlinear_effects(v)
+        self.dynamics = ca.Function("dynamics", [q, v], [M, h, J[0], J[1], drift[0], drift[1]])
+        self.momentum = ca.Function("momentum", [q, v, point], [sym.angular_momentum_y(v, point)])
+        com_velocity = ca.jacobian(com, q) @ v
+        self.centroidal = ca.Function(
+            "centroidal", [q, v], [com_velocity, sym.angular_momentum_y(v, com)]
+        )
+        # impact of foot 1: Lambda = -(J1 M^-1 J1^T)^-1 J1 v-, v+ = v- + M^-1 J1^T Lambda
+        MinvJt = ca.solve(M, J[1].T)
+        impulse = -ca.solve(J[1] @ MinvJt, J[1] @ v)
+        v_plus = v + MinvJt @ impulse
+        self.impact = ca.Function("impact", [q, v], [v_plus, impulse, J[0] @ v_plus])
+
+
+class StanceZeroDynamics:
+    """The stance-phase zero dynamics of Bézier virtual constraints of a given degree.
+
+    On the zero-dynamics manifold everything is affine in theta_dot^2: with
+    v = v_dir theta_dot, the acceleration, torques and ground force are
+    ``x = x_g + x_v theta_dot^2`` (gravity part and velocity part). ``unit(s, alpha,
+    theta_plus, theta_minus)`` returns q (7), v_dir (7), (a_g, a_v) (7), (u_g, u_v) (4) [N m],
+    (F_g, F_v) (2) [N] on the stance foot, kappa1 [1/(kg m^2)], kappa2 [N m] and the swing
+    foot (x, z) [m]. ``node(s, alpha, theta_plus, theta_minus, theta_dot)`` combines them:
+    q, v, a, u, F, kappa1, kappa2, swing foot, L [kg m^2/s] about the stance foot.
+    ``alpha`` is the 4 x (degree + 1) array of Bézier control points of q_b (joints in q
+    order); s = (theta - theta+) / (theta- - theta+).
+    """
+
+    def __init__(self, functions: RobotFunctions, degree: int = 6) -> None:
+        if degree < 4:
+            raise ValueError(f"stance Bézier degree must be at least 4, got {degree}")
+        self.functions = functions
+        self.robot = functions.robot
+        self.degree = degree
+        self.c_b = phase_weights(self.robot)
+        s = ca.SX.sym("s")
+        alpha = ca.SX.sym("alpha", 4, degree + 1)
+        th_p, th_m, th_dot = ca.SX.sym("theta_plus"), ca.SX.sym("theta_minus"), ca.SX.sym("td")
+        args = [s, alpha, th_p, th_m]
+        names = ["s", "alpha", "theta_plus", "theta_minus"]
+        unit = self._unit(*args)
+        self.unit = ca.Function(
+            "stance_unit", args, list(unit), names,
+            ["q", "v_dir", "a_g", "a_v", "u_g", "u_v", "F_g", "F_v", "kappa1", "kappa2",
+             "swing_foot"],
+        )  # fmt: skip
+        q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, k1, k2, foot1 = unit
+        td2 = th_dot**2
+        self.node = ca.Function(
+            "stance_node",
+            [*args, th_dot],
+            [q, v_dir * th_dot, a_g + td2 * a_v, u_g + td2 * u_v, F_g + td2 * F_v, k1, k2,
+             foot1, th_dot / k1],
+            [*names, "theta_dot"],
+            ["q", "v", "a", "u", "F", "kappa1", "kappa2", "swing_foot", "L"],
+        )  # fmt: skip
+
+    def _unit(self, s, alpha, th_p, th_m):
+        fn, c_b = self.functions, ca.DM(self.c_b)
+        m, g = self.robot.mass, self.robot.gravity_acceleration
+        span = th_m - th_p
+        qb, dh, ddh = bezier(alpha, s)
+        pitch = th_p + s * span - ca.dot(c_b, qb)
+        foot0, _, _ = fn.kinematics(ca.vertcat(0, 0, pitch, qb))
+        q = ca.vertcat(-foot0, pitch, qb)  # stance foot at the origin
+        # velocity per unit theta_dot: joints h'/span, pitch keeps theta, base keeps the foot
+        M, h_vel, J0, _, drift, _ = fn.dynamics(q, ca.SX.zeros(7))
+        qb_dot = dh / span
+        rest = ca.vertcat(1 - ca.dot(c_b, qb_dot), qb_dot)
+        v_dir = ca.vertcat(-J0[:, 2:] @ rest, rest)
+        _, h_unit, _, _, drift, _ = fn.dynamics(q, v_dir)
+        gravity = h_vel  # h(q, 0)
+        h_unit = h_unit - gravity  # Coriolis/centrifugal part per theta_dot^2
+        # acceleration per theta_dot^2 with theta_ddot = 0 (joint h''/span^2, foot pinned)
+        qb_acc = ddh / span**2
+        rest_acc = ca.vertcat(-ca.dot(c_b, qb_acc), qb_acc)
+        e = ca.vertcat(-J0[:, 2:] @ rest_acc - drift, rest_acc)
+        # theta_ddot from the unactuated row: the rigid rotation about the stance foot
+        w_rot = ca.vertcat(q[1], -q[0], 1, ca.SX.zeros(4))
+        inertia = ca.dot(w_rot, M @ v_dir)  # angular momentum about the foot per theta_dot
+        a_g = v_dir * (-ca.dot(w_rot, gravity) / inertia)
+        a_v = v_dir * (-ca.dot(w_rot, M @ e + h_unit) / inertia) + e
+        outputs = [q, v_dir, a_g, a_v]
+        for accel, bias in ((a_g, gravity), (a_v, h_unit)):
+            generalized = M @ accel + bias
+            F = generalized[:2]  # the foot's Jacobian is I in the base translation columns
+            outputs += [generalized[3:] - J0[:, 3:].T @ F, F]
+        _, foot1, com = fn.kinematics(q)
+        u_g, F_g, u_v, F_v = outputs[4], outputs[5], outputs[6], outputs[7]
+        return (q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, 1 / inertia, m * g * com[0], foot1)
+
+    def swap_joints(self) -> np.ndarray:
+        """The 4x4 leg relabelling of the joint block q_b (with axis signs)."""
+        return self.robot.swap_matrix[3:, 3:]
