@@ -189,7 +189,7 @@ def walking_gait(
             **orbit.to_dict(),
             "degree": problem.degree,
             "nodes": problem.quadrature.size,
-        },  # fmt: skip
+        },
         trajectory=trajectory,
         solver={
             "status": solution.status,

@@ -211,14 +211,41 @@ def _pose(position_xyz: np.ndarray, rotation: np.ndarray | None = None) -> np.nd
     return T
 
 
-def _camera_targets(frames: Frames, gait: Gait) -> np.ndarray:
-    """World (x, y, z) the camera orbits at each frame: following the robot at its mean speed."""
+CAMERA_TARGET_Z = 0.8  # height the camera looks at [m]
+CAMERA_OFFSET = (0.0, 0.4, 2.6)  # camera from its target in three.js axes (x, z, -y) [m]
+
+
+def _camera_targets(frames: Frames, gait: Gait, follow: bool) -> np.ndarray:
+    """World (x, y, z) the camera looks at in each frame [m].
+
+    Following: x moves at the gait's mean speed (step_length / step_duration) from the first
+    frame's base x, which keeps the robot centred without the jitter of the base's own x.
+    Not following: the middle of the walk, fixed.
+    """
     step_length = float(gait.metrics["step_length"])
     step_duration = float(gait.metrics["step_duration"])
-    x0 = float(frames.q[0, 0])
-    x = x0 + (step_length / step_duration) * frames.t
-    z = np.full_like(x, 0.75)
-    return np.column_stack([x, np.zeros_like(x), z])
+    if follow:
+        x = float(frames.q[0, 0]) + (step_length / step_duration) * frames.t
+    else:
+        x = np.full_like(frames.t, 0.5 * (frames.q[0, 0] + frames.q[-1, 0]))
+    return np.column_stack([x, np.zeros_like(x), np.full_like(x, CAMERA_TARGET_Z)])
+
+
+def _stance_feet_xyz(robot: Robot, frames: Frames) -> np.ndarray:
+    """World (x, y, z) of the stance foot per frame [m] (its URDF y offset kept), NaN in flight."""
+    import pinocchio as pin
+
+    out = np.full((len(frames.t), 3), np.nan)
+    for i, foot_xz in enumerate(frames.stance_foot):
+        if not np.all(np.isfinite(foot_xz)):
+            continue
+        pin.forwardKinematics(robot.model, robot.data, frames.q[i])
+        feet = [
+            pin.updateFramePlacement(robot.model, robot.data, leg.foot_frame_id).translation
+            for leg in robot.legs
+        ]
+        out[i] = min(feet, key=lambda p: float(np.hypot(p[0] - foot_xz[0], p[2] - foot_xz[1])))
+    return out
 
 
 def _build_scene(
@@ -232,7 +259,12 @@ def _build_scene(
     grf_scale: float,
     follow: bool,
 ) -> None:
-    """Draw the robot, ground, stance marker, force arrow and camera, and the animation."""
+    """Draw the robot, ground, stance marker, force arrow and camera, and the animation.
+
+    meshcat 0.3.2's orbit controls always look at the viewer's origin (and pin 4.1's camera
+    helpers need a newer meshcat), so the camera stays put, looking from -y at the origin, and
+    the whole scene (``/meshcat/planar_biped``) is shifted by minus the camera target instead.
+    """
     import meshcat.animation
     import meshcat.geometry as mg
     import pinocchio as pin
@@ -240,11 +272,7 @@ def _build_scene(
 
     vis[ROOT].delete()
     visual = pin.buildGeomFromUrdf(
-        robot.model,
-        str(robot.urdf_path),
-        pin.GeometryType.VISUAL,
-        None,
-        [str(robot.urdf_path.parent)],
+        robot.model, str(robot.urdf_path), pin.GeometryType.VISUAL, None, [str(robot.urdf_path.parent)]
     )
     viz = MeshcatVisualizer(robot.model, visual, visual)
     viz.initViewer(viewer=vis)
@@ -254,56 +282,52 @@ def _build_scene(
     vis["/Background"].set_property("bottom_color", BACKGROUND_BOTTOM)
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    vis["/Cameras/default/rotated/<object>"].set_property("position", list(CAMERA_OFFSET))
 
     # ground: a thin wide box with its top at z = -1 mm, and a line every half metre
-    x_lo = float(np.min(frames.q[:, 0])) - 2.0
-    x_hi = float(np.max(frames.q[:, 0])) + 2.0
+    x_lo = float(np.min(frames.q[:, 0])) - 3.0
+    x_hi = float(np.max(frames.q[:, 0])) + 3.0
     ground = vis[f"{ROOT}/ground"]
     ground["plane"].set_object(
-        mg.Box([x_hi - x_lo, 2.0, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR)
+        mg.Box([x_hi - x_lo, 3.0, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR)
     )
     ground["plane"].set_transform(_pose(np.array([(x_lo + x_hi) / 2, 0.0, -0.011])))
     line_material = mg.MeshLambertMaterial(color=GROUND_LINE_COLOR)
     for i, x in enumerate(np.arange(np.ceil(x_lo * 2) / 2, x_hi, 0.5)):
-        ground[f"line{i}"].set_object(mg.Box([0.01, 2.0, 0.002]), line_material)
+        ground[f"line{i}"].set_object(mg.Box([0.01, 3.0, 0.002]), line_material)
         ground[f"line{i}"].set_transform(_pose(np.array([x, 0.0, -0.0005])))
 
     marker = vis[f"{ROOT}/stance_foot"]
     marker.set_object(mg.Sphere(0.035), mg.MeshLambertMaterial(color=MARKER_COLOR))
-    arrow_shaft = vis[f"{ROOT}/grf/shaft"]
-    arrow_head = vis[f"{ROOT}/grf/head"]
     if grf:
         grf_material = mg.MeshLambertMaterial(color=GRF_COLOR)
-        arrow_shaft.set_object(mg.Cylinder(1.0, 0.012), grf_material)  # unit length along y
-        arrow_head.set_object(
+        vis[f"{ROOT}/grf/shaft"].set_object(mg.Cylinder(1.0, 0.012), grf_material)  # along y
+        vis[f"{ROOT}/grf/head"].set_object(
             mg.Cylinder(0.08, radiusTop=0.0, radiusBottom=0.03), grf_material
-        )  # cone, tip at +y
+        )  # a cone, tip toward +y
 
-    camera = vis["/Cameras/default"]
-    camera["rotated/<object>"].set_property("position", [0.0, 0.35, 3.0])  # (x, z, -y)
-
-    targets = _camera_targets(frames, gait)
+    targets = _camera_targets(frames, gait, follow)
+    feet = _stance_feet_xyz(robot, frames)
     anim = meshcat.animation.Animation(default_framerate=fps)
     real = viz.viewer
     for i in range(len(frames.t)):
         with anim.at_frame(real, i) as frame:
             viz.viewer = frame
             viz.display(frames.q[i])
-            foot = frames.stance_foot[i]
-            shown = bool(np.all(np.isfinite(foot)))
-            foot_xyz = np.array([foot[0], 0.0, foot[1]]) if shown else np.zeros(3)
+            shown = bool(np.all(np.isfinite(feet[i])))
+            foot_xyz = feet[i] if shown else np.zeros(3)
             frame[f"{ROOT}/stance_foot"].set_transform(_pose(foot_xyz))
             frame[f"{ROOT}/stance_foot"].set_property(
                 "scale", "vector3", [1.0, 1.0, 1.0] if shown else [_TINY] * 3
             )
             if grf:
                 _arrow_frame(frame, foot_xyz, frames.grf[i] if shown else np.zeros(2), grf_scale)
-            if follow:
-                frame["/Cameras/default"].set_transform(_pose(targets[i]))
+            frame[ROOT].set_transform(_pose(-targets[i]))
     viz.viewer = real
     # the first frame also as the static scene (shown before the animation starts)
     viz.display(frames.q[0])
-    camera.set_transform(_pose(targets[0]))
+    vis[ROOT].set_transform(_pose(-targets[0]))
     real.set_animation(anim, play=True, repetitions=1000)
 
 

@@ -129,7 +129,7 @@ class WalkingProblem:
         energy_rate = []  # [J/rad] electric power / theta_dot, per joint and node
         mech_rate = []
         for k, o in enumerate(units):
-            q, v_dir, _, _, u_g, u_v, F_g, F_v, _, _, foot1 = o
+            _, v_dir, _, _, u_g, u_v, F_g, F_v, _, _, foot1 = o
             u = u_g + th_dot[k] ** 2 * u_v
             F = F_g + th_dot[k] ** 2 * F_v
             qb_rate = v_dir[3:]  # d q_b / d theta

@@ -29,7 +29,7 @@ from planar_biped.robot import PLANAR_ROWS, Robot
 
 INTEGRATOR = {"method": "DOP853", "rtol": 1e-11, "atol": 1e-11, "dense_output": True}
 FLIGHT_TIME = 1.0  # [s]
-STANCE_TIME = 0.3  # [s] short enough that the unbalanced robot is still near upright
+STANCE_TIME = 0.3  # [s] the unbalanced robot collapses; the laws checked hold for any motion
 
 
 def integrate(
@@ -94,9 +94,10 @@ def test_flight_centre_of_mass_is_ballistic(robot: Robot, flight) -> None:
     gravity = np.array([0.0, -G])
     for t in times:
         q, v = sol.sol(t)[:7], sol.sol(t)[7:]
-        # integration error with tolerances 1e-11 over 1 s is ~1e-9 m and m/s; 1e-7 is margin
-        np.testing.assert_allclose(robot.com_velocity(q, v), cdot0 + gravity * t, atol=1e-7)
-        np.testing.assert_allclose(robot.com(q), c0 + cdot0 * t + 0.5 * gravity * t**2, atol=1e-7)
+        # the integration error (tolerances 1e-11 over 1 s) is observed at ~2e-12 m and m/s;
+        # 1e-9 leaves a factor of several hundred
+        np.testing.assert_allclose(robot.com_velocity(q, v), cdot0 + gravity * t, atol=1e-9)
+        np.testing.assert_allclose(robot.com(q), c0 + cdot0 * t + 0.5 * gravity * t**2, atol=1e-9)
 
 
 def test_flight_angular_momentum_about_com_constant(robot: Robot, flight) -> None:
@@ -105,8 +106,8 @@ def test_flight_angular_momentum_about_com_constant(robot: Robot, flight) -> Non
     L = [robot.angular_momentum(sol.sol(t)[:7], sol.sol(t)[7:], robot.com(sol.sol(t)[:7])) for t in times]
     L = np.array(L)
     assert abs(L[0]) > 1.0  # [kg m^2/s] a non-trivial spin
-    # L ~ 10 kg m^2/s; integration error ~1e-9 relative; 1e-7 absolute is margin
-    np.testing.assert_allclose(L, L[0], rtol=0, atol=1e-7)
+    # L ~ 3 kg m^2/s; the integration error is observed at ~3e-11 kg m^2/s; 1e-8 is margin
+    np.testing.assert_allclose(L, L[0], rtol=0, atol=1e-8)
 
 
 # ---- stance -------------------------------------------------------------------------------
@@ -153,8 +154,8 @@ def test_grf_equals_momentum_rate_along_stance(robot: Robot, stance) -> None:
         y = sol.sol(t)
         _, F = stance_dynamics(robot, y[:7], y[7:], torque_profile(t), stance_leg=0)
         a_com = fd_derivative(lambda s: robot.com_velocity(sol.sol(s)[:7], sol.sol(s)[7:]), t)
-        # finite-difference error (h^4 term and dense-output noise / h) ~1e-7 m/s^2, times
-        # 80 kg: ~1e-5 N against forces ~1e3 N; 1e-3 N is margin
+        # finite-difference error of a_com (h^4 term and dense-output noise / h) ~1e-6 m/s^2,
+        # times 80 kg: observed ~1e-4 N against forces up to 1.6e3 N; 1e-3 N is margin
         np.testing.assert_allclose(F, robot.mass * (a_com + np.array([0.0, G])), atol=1e-3)
 
 
@@ -226,10 +227,11 @@ def test_inverse_dynamics_recovers_applied_torques(robot: Robot, stance) -> None
         Ma_h = robot.mass_matrix(q) @ a + robot.nonlinear_effects(q, v)
         F = Ma_h[:2]  # J = [I_2 | ...]: the base (x, z) rows carry the contact force alone
         residual = Ma_h - robot.foot_jacobian(q, 0).T @ F
-        # a by finite differences is good to ~1e-7 (rad/s^2); times M (< 80): ~1e-5; 1e-3 N m
-        # and 1e-3 N leave margin against torques of 10-40 N m and forces ~1e3 N
-        assert residual[2] == pytest.approx(0.0, abs=1e-3)  # pitch is unactuated
-        np.testing.assert_allclose(residual[3:], torque_profile(t), atol=1e-3)
+        # a by finite differences is good to ~1e-7 rad/s^2; times M (entries < 80): observed
+        # torque errors ~7e-6 N m against 10-40 N m; 1e-4 N m is margin. The forces (~1e3 N)
+        # carry the larger finite-difference error of the base rows: 1e-3 N as above.
+        assert residual[2] == pytest.approx(0.0, abs=1e-4)  # pitch is unactuated
+        np.testing.assert_allclose(residual[3:], torque_profile(t), atol=1e-4)
         np.testing.assert_allclose(ground_reaction_force(robot, q, v, a, torque_profile(t)), F, atol=1e-3)
         _, F_model = stance_dynamics(robot, q, v, torque_profile(t), stance_leg=0)
         np.testing.assert_allclose(F_model, F, atol=1e-3)

@@ -206,7 +206,7 @@ def test_html_is_self_contained_and_holds_the_animation(recorded):
     paths = {a["path"] for a in animations[0]["animations"]}
     assert any("/planar_biped/robot/visuals/" in p for p in paths)
     assert "/meshcat/planar_biped/stance_foot" in paths
-    assert "/Cameras/default" in paths  # the camera follows the robot
+    assert "/meshcat/planar_biped" in paths  # the scene shifts so the camera follows the robot
     n_frames = len(recorded.frames.t)
     track = next(
         t
@@ -246,7 +246,8 @@ def test_grf_arrow_points_along_the_force_with_1mm_per_newton(tmp_path, robot):
     clip = {a["path"]: a["clip"] for a in animation["animations"]}["/meshcat/planar_biped/grf/shaft"]
     tracks = {t["name"]: t["keys"] for t in clip["tracks"]}
     assert tracks[".scale"][0]["value"] == pytest.approx([1.0, 0.7848, 1.0])
-    assert tracks[".position"][0]["value"] == pytest.approx([0.0, 0.0, 0.7848 / 2], abs=1e-9)
+    foot_y = float(robot.data.oMf[robot.legs[0].foot_frame_id].translation[1])  # URDF offset
+    assert tracks[".position"][0]["value"] == pytest.approx([0, foot_y, 0.7848 / 2], abs=1e-9)
     # the cylinder's +y axis turned to world +z: quaternion of a +90 deg turn about x
     x, y, z, w = tracks[".quaternion"][0]["value"]
     assert [abs(x), y, z, abs(w)] == pytest.approx([np.sqrt(0.5), 0, 0, np.sqrt(0.5)], abs=1e-9)

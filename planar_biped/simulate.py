@@ -1,0 +1,229 @@
+"""Full-order closed-loop simulation of a gait on the 7-DOF Pinocchio model.
+
+Stance: the 7-DOF model with the stance foot's constraint (``pin.forwardDynamics`` KKT form
+via :func:`planar_biped.dynamics.stance_affine`) and the input-output linearizing controller;
+touchdown is the event "swing foot height crosses zero downward"; then the rigid impact
+(``pin.impulseDynamics``) and the leg swap. Nothing of the zero-dynamics reduction is used,
+so reproducing the HZD orbit here is an independent check of it.
+
+The Poincaré map P acts on the post-impact state in stance coordinates
+z = (pitch, q_b, pitch_dot, qb_dot) (10,), the base following from the pinned foot. Its
+Jacobian is taken by central differences; with exact tracking of the virtual constraints
+one of its eigenvalues is the restricted (zero-dynamics) map's delta^2 (Westervelt et al.
+2007, Thm. 5.5) and the others are set by the PD gains (one is 0: the impact maps onto a
+9-dimensional surface).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from planar_biped.controller import PDGains, StanceConstraints, stance_control
+from planar_biped.errors import BadInput, ComputationFailed
+from planar_biped.gait import Gait
+from planar_biped.impact import walking_impact
+from planar_biped.robot import Robot
+from planar_biped.zero_dynamics import phase_weights
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One simulated step: duration [s], length [m], average speed [m/s], the smallest normal
+    ground force [N] and the largest virtual-constraint error [rad] during it."""
+
+    duration: float
+    length: float
+    speed: float
+    min_normal_force: float
+    max_output_error: float
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    steps: list[StepRecord]
+    expected_duration: float
+    expected_speed: float
+    delta_squared: float
+    eigenvalues: np.ndarray | None = None
+    final_state: tuple[np.ndarray, np.ndarray] | None = None
+    failure: str = ""
+    post_impact_states: list[np.ndarray] = field(default_factory=list)
+
+    def report(self) -> str:
+        """Per step duration and speed, then the Poincaré eigenvalues and delta^2."""
+        lines = [
+            f"orbit (zero dynamics): step duration {self.expected_duration:.5f} s, "
+            f"speed {self.expected_speed:.5f} m/s"
+        ]
+        for k, s in enumerate(self.steps, 1):
+            lines.append(
+                f"step {k:3d}: duration {s.duration:.5f} s ({_rel(s.duration, self.expected_duration)}), "
+                f"speed {s.speed:.5f} m/s ({_rel(s.speed, self.expected_speed)}), "
+                f"min F_z {s.min_normal_force:.1f} N, max |y| {s.max_output_error:.2e} rad"
+            )
+        if self.failure:
+            lines.append(f"simulation stopped: {self.failure}")
+        if self.eigenvalues is not None:
+            mags = ", ".join(f"{abs(e):.4g}" for e in self.eigenvalues)
+            lines.append(f"Poincaré map eigenvalue magnitudes: {mags}")
+            lines.append(f"largest |eigenvalue| {np.abs(self.eigenvalues).max():.6f} "
+                         f"({'stable' if np.abs(self.eigenvalues).max() < 1 else 'unstable'})")
+        lines.append(f"restricted Poincaré map (zero dynamics) delta^2 = {self.delta_squared:.6f}")
+        return "\n".join(lines)
+
+
+def _rel(x: float, ref: float) -> str:
+    return f"{100 * (x - ref) / ref:+.3f} %"
+
+
+class WalkingSimulator:
+    """The closed-loop hybrid system of a walking gait."""
+
+    def __init__(self, robot: Robot, gait: Gait, gains: PDGains | None = None) -> None:
+        if gait.gait != "walking":
+            raise BadInput(f"simulate supports walking gaits here, not {gait.gait!r}")
+        self.robot = robot
+        self.gait = gait
+        p = gait.parameters
+        c = np.zeros(7)
+        c[2] = 1.0
+        c[3:] = phase_weights(robot)
+        self.constraints = StanceConstraints(
+            alpha=np.asarray(p["alpha"], dtype=float),
+            theta_plus=float(p["theta_plus"]),
+            theta_minus=float(p["theta_minus"]),
+            c=c,
+        )
+        self.gains = gains or PDGains.critically_damped()
+        self.nominal_duration = float(gait.metrics["step_duration"])
+
+    # ---- state <-> stance coordinates --------------------------------------------------
+    def full_state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) with the stance foot at the origin from z = (pitch, q_b, rates) (10,)."""
+        robot = self.robot
+        q = np.concatenate([[0.0, 0.0], z[:5]])
+        q[:2] = -robot.foot_position(q, 0)
+        J = robot.foot_jacobian(q, 0)
+        v = np.concatenate([[0.0, 0.0], z[5:]])
+        v[:2] = -J[:, 2:] @ z[5:]
+        return q, v
+
+    @staticmethod
+    def reduced_state(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.concatenate([q[2:], v[2:]])
+
+    # ---- one step ------------------------------------------------------------------------
+    def step(self, q0: np.ndarray, v0: np.ndarray):
+        """Integrate one stance phase to touchdown; returns (q-, v-, record) or a failure."""
+        robot, cons, gains = self.robot, self.constraints, self.gains
+        stats = {"min_fz": np.inf, "max_y": 0.0}
+
+        def rhs(_t, x):
+            q, v = x[:7], x[7:]
+            _, a, F = stance_control(robot, cons, q, v, gains)
+            return np.concatenate([v, a])
+
+        def touchdown(_t, x):
+            return robot.foot_position(x[:7], 1)[1]
+
+        def fell(_t, x):  # the trunk's root below a third of its standing height
+            return x[1] - 0.3 * self.robot.segment_lengths()[0][0]
+
+        touchdown.terminal, touchdown.direction = True, -1
+        fell.terminal, fell.direction = True, -1
+        sol = solve_ivp(
+            rhs, (0.0, 4.0 * self.nominal_duration), np.concatenate([q0, v0]),
+            method="DOP853", rtol=1e-10, atol=1e-10, events=[touchdown, fell], dense_output=True,
+        )  # fmt: skip
+        if sol.status != 1 or len(sol.t_events[0]) == 0:
+            return None, "no touchdown (the robot fell or stopped)"
+        t_end = float(sol.t_events[0][0])
+        for t in np.linspace(0.0, t_end, 60):
+            x = sol.sol(t)
+            _, _, F = stance_control(robot, cons, x[:7], x[7:], gains)
+            y, *_ = cons.output_terms(x[:7], x[7:])
+            stats["min_fz"] = min(stats["min_fz"], float(F[1]))
+            stats["max_y"] = max(stats["max_y"], float(np.abs(y).max()))
+        x = sol.y_events[0][0]
+        q, v = x[:7], x[7:]
+        length = float(robot.foot_position(q, 1)[0] - robot.foot_position(q, 0)[0])
+        record = StepRecord(t_end, length, length / t_end, stats["min_fz"], stats["max_y"])
+        return (q, v, record), ""
+
+    def poincare(self, z: np.ndarray) -> np.ndarray:
+        """P(z): the next post-impact reduced state."""
+        q, v = self.full_state(z)
+        out, failure = self.step(q, v)
+        if out is None:
+            raise ComputationFailed(f"Poincaré map: {failure}")
+        q, v, _ = out
+        hit = walking_impact(self.robot, q, v)
+        return self.reduced_state(self.robot.swap_legs(q), self.robot.swap_legs(hit.v_plus))
+
+    def poincare_jacobian(self, z: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+        """Central-difference Jacobian of P at z (10 x 10)."""
+        J = np.zeros((z.size, z.size))
+        for i in range(z.size):
+            dz = np.zeros_like(z)
+            dz[i] = eps
+            J[:, i] = (self.poincare(z + dz) - self.poincare(z - dz)) / (2 * eps)
+        return J
+
+
+def simulate(
+    gait: Gait,
+    robot: Robot | None = None,
+    *,
+    steps: int = 10,
+    perturbation: float = 0.0,
+    seed: int = 0,
+    gains: PDGains | None = None,
+    eigenvalues: bool = True,
+    progress=None,
+) -> SimulationResult:
+    """Simulate ``steps`` steps from the gait's post-impact state (optionally perturbed by a
+    random reduced-state offset of norm ``perturbation``); then the Poincaré eigenvalues."""
+    if steps < 1:
+        raise BadInput(f"--steps must be at least 1, got {steps}")
+    robot = robot or Robot(gait.resolve_urdf())
+    sim = WalkingSimulator(robot, gait, gains)
+    traj = gait.trajectory
+    z0 = WalkingSimulator.reduced_state(traj.q[0], traj.v[0])
+    if perturbation:
+        d = np.random.default_rng(seed).normal(size=z0.size)
+        z0 = z0 + perturbation * d / np.linalg.norm(d)
+    q, v = sim.full_state(z0)
+    records, states, failure = [], [z0], ""
+    for k in range(steps):
+        out, failure = sim.step(q, v)
+        if out is None:
+            break
+        q_pre, v_pre, record = out
+        records.append(record)
+        hit = walking_impact(robot, q_pre, v_pre)
+        if not hit.admissible:
+            failure = f"step {k + 1}: impact not admissible (impulse {hit.impulse})"
+            break
+        q, v = robot.swap_legs(q_pre), robot.swap_legs(hit.v_plus)
+        q[:2] -= robot.foot_position(q, 0)  # put the new stance foot at the origin
+        states.append(WalkingSimulator.reduced_state(q, v))
+        if progress:
+            progress(k + 1, steps, record)
+    eig = None
+    if eigenvalues and not failure:
+        z_star = WalkingSimulator.reduced_state(traj.q[0], traj.v[0])
+        eig = np.linalg.eigvals(sim.poincare_jacobian(z_star))
+        eig = eig[np.argsort(-np.abs(eig))]
+    return SimulationResult(
+        steps=records,
+        expected_duration=float(gait.metrics["step_duration"]),
+        expected_speed=float(gait.metrics["step_length"] / gait.metrics["step_duration"]),
+        delta_squared=float(gait.metrics["delta"]) ** 2,
+        eigenvalues=eig,
+        final_state=(q, v),
+        failure=failure,
+        post_impact_states=states,
+    )
