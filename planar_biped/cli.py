@@ -32,6 +32,66 @@ def _check_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _format_metrics(gait) -> str:
+    m = gait.metrics
+    return (
+        f"{gait.gait} at {gait.speed} m/s (c_P {gait.c_P:g}): cot {m['cot']:.4f}, "
+        f"w_stat {m['w_stat']:.4f}, w_imp {m['w_imp']:.4f}, w_mech_neg {m['w_mech_neg']:.4f}, "
+        f"delta {m['delta']:.4f}, u_max {m['u_max']:.0f} N m, step {m['step_length']:.3f} m, "
+        f"{m['step_frequency']:.2f} Hz"
+    )
+
+
+def _optimize(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planar_biped.errors import OptimizationFailed
+    from planar_biped.gait import load_gait, save_gait
+    from planar_biped.optimize import DEFAULT_C_P, optimize_gait
+
+    c_P = DEFAULT_C_P if args.cp is None else args.cp
+    warm = load_gait(args.warm) if args.warm else None
+    print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
+    try:
+        gait = optimize_gait(
+            args.gait, args.speed, robot=args.robot, c_P=c_P, mu=args.mu,
+            degree=args.degree, nodes=args.nodes, warm_start=warm,
+        )  # fmt: skip
+    except OptimizationFailed as exc:
+        if args.out and exc.best is not None:
+            best = Path(args.out).with_suffix(".unconverged.json")
+            save_gait(exc.best, best)
+            raise OptimizationFailed(f"{exc} (best point written to {best})") from None
+        raise
+    print(_format_metrics(gait))
+    solver = gait.solver
+    print(f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
+          f"{solver['wall_time']:.2f} s")  # fmt: skip
+    if args.out:
+        save_gait(gait, args.out)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planar_biped.gait import load_gait
+    from planar_biped.robot import Robot
+    from planar_biped.simulate import simulate
+
+    gait = load_gait(args.gait)
+    robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
+
+    def progress(k: int, n: int, record) -> None:
+        print(f"  simulated step {k}/{n}", file=sys.stderr, flush=True)
+
+    result = simulate(gait, robot, steps=args.steps, perturbation=args.perturb,
+                      eigenvalues=not args.no_eigenvalues, progress=progress)  # fmt: skip
+    print(result.report())
+    return 1 if result.failure else 0
+
+
 def _wait_until_interrupted() -> None:
     """Block until Ctrl-C (KeyboardInterrupt); the live viewer serves in the meantime."""
     import time
@@ -82,6 +142,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check-robot", help="say whether a URDF is a usable planar biped")
     p.add_argument("urdf", help="URDF path or shipped robot name (e.g. human_five_link)")
     p.set_defaults(run=_check_robot)
+
+    p = sub.add_parser("optimize", help="optimal walking or running gait at one speed")
+    p.add_argument("gait", choices=["walking", "running"])
+    p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
+    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--cp", type=float, default=None,
+                   help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)")
+    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+    p.add_argument("--degree", type=int, default=6, help="stance Bézier degree (default 6)")
+    p.add_argument("--nodes", type=int, default=30, help="quadrature nodes (default 30)")
+    p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
+    p.add_argument("--out", metavar="FILE", help="write the gait file (only when converged)")
+    p.set_defaults(run=_optimize)
+
+    p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
+    p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")
+    p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
+    p.add_argument("--perturb", type=float, default=0.0,
+                   help="norm of a random initial perturbation of the reduced state")
+    p.add_argument("--no-eigenvalues", action="store_true",
+                   help="skip the Poincaré map linearization")
+    p.set_defaults(run=_simulate)
 
     p = sub.add_parser("replay", help="replay a gait in meshcat (live viewer or an HTML file)")
     p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")

@@ -10,14 +10,18 @@ reported converged only when the solver converged *and* the dense check passes.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from planar_biped.cost import energy_metrics, torque_metrics
 from planar_biped.gait import Gait, Trajectory
 from planar_biped.impact import walking_impact
-from planar_biped.nlp import Solution
-from planar_biped.walking import SWING_CLEARANCE, WalkingOrbit, WalkingProblem
+
+if TYPE_CHECKING:
+    from planar_biped.nlp import Solution
+    from planar_biped.walking import WalkingOrbit, WalkingProblem
 
 FILE_SAMPLES = 301
 DENSE_SAMPLES = 4001
@@ -132,7 +136,9 @@ def walking_gait(
     # dense feasibility (the optimizer only saw quadrature nodes)
     F = dense["F"] / (m * g)
     interior = (dense["s"] > 1e-3) & (dense["s"] < 1 - 1e-3)
-    clearance = SWING_CLEARANCE * 4 * dense["s"] * (1 - dense["s"])
+    if not interior.any():  # a degenerate orbit: check every sample
+        interior[:] = True
+    clearance = problem.swing_clearance * 4 * dense["s"] * (1 - dense["s"])
     checks = {
         "ground force F_z < 0": -F[:, 1].min(),
         "friction cone": -(mu * F[:, 1] - np.abs(F[:, 0])).min(),

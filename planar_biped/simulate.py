@@ -59,8 +59,9 @@ class SimulationResult:
             f"speed {self.expected_speed:.5f} m/s"
         ]
         for k, s in enumerate(self.steps, 1):
+            duration = _rel(s.duration, self.expected_duration)
             lines.append(
-                f"step {k:3d}: duration {s.duration:.5f} s ({_rel(s.duration, self.expected_duration)}), "
+                f"step {k:3d}: duration {s.duration:.5f} s ({duration}), "
                 f"speed {s.speed:.5f} m/s ({_rel(s.speed, self.expected_speed)}), "
                 f"min F_z {s.min_normal_force:.1f} N, max |y| {s.max_output_error:.2e} rad"
             )
@@ -123,7 +124,7 @@ class WalkingSimulator:
 
         def rhs(_t, x):
             q, v = x[:7], x[7:]
-            _, a, F = stance_control(robot, cons, q, v, gains)
+            _, a, _ = stance_control(robot, cons, q, v, gains)
             return np.concatenate([v, a])
 
         def touchdown(_t, x):

@@ -231,21 +231,20 @@ def _camera_targets(frames: Frames, gait: Gait, follow: bool) -> np.ndarray:
     return np.column_stack([x, np.zeros_like(x), np.full_like(x, CAMERA_TARGET_Z)])
 
 
-def _stance_feet_xyz(robot: Robot, frames: Frames) -> np.ndarray:
-    """World (x, y, z) of the stance foot per frame [m] (its URDF y offset kept), NaN in flight."""
+def _marker_y(robot: Robot) -> float:
+    """y [m] at which the stance marker and the force arrow are drawn: just in front of the robot.
+
+    The motion is planar, so y only decides what hides what: drawn at the foot's own y, the
+    arrow would vanish inside the stance shank whenever the force points along the leg.
+    """
     import pinocchio as pin
 
-    out = np.full((len(frames.t), 3), np.nan)
-    for i, foot_xz in enumerate(frames.stance_foot):
-        if not np.all(np.isfinite(foot_xz)):
-            continue
-        pin.forwardKinematics(robot.model, robot.data, frames.q[i])
-        feet = [
-            pin.updateFramePlacement(robot.model, robot.data, leg.foot_frame_id).translation
-            for leg in robot.legs
-        ]
-        out[i] = min(feet, key=lambda p: float(np.hypot(p[0] - foot_xz[0], p[2] - foot_xz[1])))
-    return out
+    pin.forwardKinematics(robot.model, robot.data, np.zeros(robot.model.nq))
+    feet_y = [
+        pin.updateFramePlacement(robot.model, robot.data, leg.foot_frame_id).translation[1]
+        for leg in robot.legs
+    ]
+    return -float(np.max(np.abs(feet_y))) - 0.1
 
 
 def _build_scene(
@@ -290,16 +289,16 @@ def _build_scene(
     x_hi = float(np.max(frames.q[:, 0])) + 3.0
     ground = vis[f"{ROOT}/ground"]
     ground["plane"].set_object(
-        mg.Box([x_hi - x_lo, 3.0, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR)
+        mg.Box([x_hi - x_lo, 2.0, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOR)
     )
     ground["plane"].set_transform(_pose(np.array([(x_lo + x_hi) / 2, 0.0, -0.011])))
     line_material = mg.MeshLambertMaterial(color=GROUND_LINE_COLOR)
     for i, x in enumerate(np.arange(np.ceil(x_lo * 2) / 2, x_hi, 0.5)):
-        ground[f"line{i}"].set_object(mg.Box([0.01, 3.0, 0.002]), line_material)
+        ground[f"line{i}"].set_object(mg.Box([0.01, 2.0, 0.002]), line_material)
         ground[f"line{i}"].set_transform(_pose(np.array([x, 0.0, -0.0005])))
 
     marker = vis[f"{ROOT}/stance_foot"]
-    marker.set_object(mg.Sphere(0.035), mg.MeshLambertMaterial(color=MARKER_COLOR))
+    marker.set_object(mg.Sphere(0.045), mg.MeshLambertMaterial(color=MARKER_COLOR))
     if grf:
         grf_material = mg.MeshLambertMaterial(color=GRF_COLOR)
         vis[f"{ROOT}/grf/shaft"].set_object(mg.Cylinder(1.0, 0.012), grf_material)  # along y
@@ -308,15 +307,16 @@ def _build_scene(
         )  # a cone, tip toward +y
 
     targets = _camera_targets(frames, gait, follow)
-    feet = _stance_feet_xyz(robot, frames)
+    marker_y = _marker_y(robot)
     anim = meshcat.animation.Animation(default_framerate=fps)
     real = viz.viewer
     for i in range(len(frames.t)):
         with anim.at_frame(real, i) as frame:
             viz.viewer = frame
             viz.display(frames.q[i])
-            shown = bool(np.all(np.isfinite(feet[i])))
-            foot_xyz = feet[i] if shown else np.zeros(3)
+            foot = frames.stance_foot[i]
+            shown = bool(np.all(np.isfinite(foot)))
+            foot_xyz = np.array([foot[0], marker_y, foot[1]]) if shown else np.zeros(3)
             frame[f"{ROOT}/stance_foot"].set_transform(_pose(foot_xyz))
             frame[f"{ROOT}/stance_foot"].set_property(
                 "scale", "vector3", [1.0, 1.0, 1.0] if shown else [_TINY] * 3
@@ -417,7 +417,8 @@ def replay(
     The robot is ``Robot(gait.resolve_urdf())`` unless given; its URDF visual geometry is
     drawn by Pinocchio's ``MeshcatVisualizer``. A sphere marks the stance foot; with
     ``grf`` the ground reaction force is an arrow from the stance foot along F, ``grf_scale``
-    [m/N] long per newton (default 1 mm per N). ``fps`` [1/s] is the frame rate, the
+    [m/N] long per newton (default 1 mm per N). Marker and arrow are drawn at the stance
+    foot's (x, z) but just in front of the robot in y, so that the legs never hide them. ``fps`` [1/s] is the frame rate, the
     animation plays ``slowdown`` times slower than real time, and with ``follow`` the camera
     moves along x at the gait's mean speed. ``open_browser`` opens the HTML file or the live
     viewer's URL in a web browser.

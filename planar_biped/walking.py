@@ -27,7 +27,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planar_biped.bezier import fit_bezier
+from planar_biped.bezier import bezier, fit_bezier
+from planar_biped.evaluate import walking_gait
+from planar_biped.gait import Gait
 from planar_biped.nlp import NLP, Solution
 from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
@@ -73,6 +75,7 @@ class WalkingProblem:
     ) -> None:
         self.robot = robot
         self.degree = degree
+        self.swing_clearance = SWING_CLEARANCE
         self.functions = functions or RobotFunctions(robot)
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
@@ -189,11 +192,22 @@ class WalkingProblem:
         nlp.build()
         self.nlp = nlp
 
+    def _with_slack(self, alpha_free: np.ndarray, theta_minus: float, speed: float):
+        """A full variable vector with slacks just above the integrand at that point."""
+        values = {
+            "alpha": alpha_free,
+            "theta_minus": theta_minus,
+            "slack": np.zeros((4, self.quadrature.size)),
+        }
+        rate = np.asarray(self.outputs(self.nlp.pack(values), [speed, 0.0, 0.8])[7])
+        values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
+        return self.nlp.pack(values)
+
     def guess(self, speed: float) -> np.ndarray:
         """A simple symmetric gait as the initial point: straight-ish legs, swing knee bent."""
         thigh, shank = self.robot.segment_lengths()[0]
         leg = thigh + shank
-        step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8))
+        step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8)) * leg / 0.954
         phi = np.arcsin(min(0.45 * step / leg, 0.9))
         pitch, knee = 0.12, 0.15
         s = np.linspace(0, 1, 60)
@@ -207,12 +221,15 @@ class WalkingProblem:
             curves[lg.hip_index - 3] = lg.hip_sign * (angle - pitch - knee_k / 2)
             curves[lg.knee_index - 3] = lg.knee_sign * knee_k
         alpha = fit_bezier(curves, s, self.degree)
-        values = {"alpha": alpha[:, 2:], "theta_minus": phi, "slack": np.zeros((4, 30))}
-        values["slack"] = np.zeros((4, self.quadrature.size))
-        x = self.nlp.pack(values)
-        rate = np.asarray(self.outputs(x, [speed, 0.01, 0.8])[7])
-        values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
-        return self.nlp.pack(values)
+        return self._with_slack(alpha[:, 2:], phi, speed)
+
+    def guess_from(self, parameters: dict, speed: float) -> np.ndarray:
+        """The variables of a previous walking solution (continuation in speed or c_P)."""
+        alpha = np.asarray(parameters["alpha"], dtype=float)
+        if alpha.shape != (4, self.degree + 1):  # another degree: refit the curves
+            s = np.linspace(0, 1, 60)
+            alpha = fit_bezier(bezier(alpha, s)[0], s, self.degree)
+        return self._with_slack(alpha[:, 2:], float(parameters["theta_minus"]), speed)
 
     def solve(
         self, speed: float, *, c_P: float, mu: float = 0.8, guess: np.ndarray | None = None
@@ -229,3 +246,17 @@ class WalkingProblem:
             delta=float(out[4]),
         )
         return solution, orbit
+
+    def optimize(
+        self,
+        speed: float,
+        *,
+        c_P: float,
+        mu: float = 0.8,
+        guess: np.ndarray | None = None,
+        urdf_given: str | None = None,
+    ) -> Gait:
+        """Solve and sample: the gait with its metrics and honest ``converged`` flag."""
+        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess)
+        return walking_gait(self, orbit, solution, speed=speed, c_P=c_P, mu=mu,
+                            urdf_given=urdf_given)  # fmt: skip

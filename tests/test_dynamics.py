@@ -82,7 +82,7 @@ def test_flight_conserves_energy(robot: Robot, flight) -> None:
         energies.append(0.5 * v @ robot.mass_matrix(q) @ v + robot.mass * G * robot.com(q)[1])
     energies = np.array(energies)
     assert abs(energies[0]) > 500.0  # [J] the reference is far from zero: relative is meaningful
-    # the integrator's tolerances (1e-11) bound the drift near 1e-10; 1e-6 is the brief's bound
+    # with tolerances 1e-11 the drift is observed at ~1e-12; 1e-6 is a loose physical bound
     assert np.max(np.abs(energies - energies[0])) / abs(energies[0]) < 1e-6
 
 
@@ -103,7 +103,10 @@ def test_flight_centre_of_mass_is_ballistic(robot: Robot, flight) -> None:
 def test_flight_angular_momentum_about_com_constant(robot: Robot, flight) -> None:
     """Gravity has no moment about the COM: the angular momentum about it is conserved."""
     sol, times = flight
-    L = [robot.angular_momentum(sol.sol(t)[:7], sol.sol(t)[7:], robot.com(sol.sol(t)[:7])) for t in times]
+    L = [
+        robot.angular_momentum(sol.sol(t)[:7], sol.sol(t)[7:], robot.com(sol.sol(t)[:7]))
+        for t in times
+    ]
     L = np.array(L)
     assert abs(L[0]) > 1.0  # [kg m^2/s] a non-trivial spin
     # L ~ 3 kg m^2/s; the integration error is observed at ~3e-11 kg m^2/s; 1e-8 is margin
@@ -202,9 +205,7 @@ def test_stance_affine_matches_stance_dynamics(robot: Robot, leg: int) -> None:
             np.testing.assert_allclose(F0 + B @ u, F, rtol=1e-9, atol=1e-8)
 
 
-def test_angular_momentum_about_stance_foot_changes_by_gravity_moment(
-    robot: Robot, stance
-) -> None:
+def test_angular_momentum_about_stance_foot_changes_by_gravity_moment(robot: Robot, stance) -> None:
     """Torques are internal: dL_foot/dt = m g (x_com - x_foot) about the pinned foot."""
     sol, times = stance
     foot = robot.foot_position(sol.sol(0.0)[:7], 0)
@@ -232,7 +233,9 @@ def test_inverse_dynamics_recovers_applied_torques(robot: Robot, stance) -> None
         # carry the larger finite-difference error of the base rows: 1e-3 N as above.
         assert residual[2] == pytest.approx(0.0, abs=1e-4)  # pitch is unactuated
         np.testing.assert_allclose(residual[3:], torque_profile(t), atol=1e-4)
-        np.testing.assert_allclose(ground_reaction_force(robot, q, v, a, torque_profile(t)), F, atol=1e-3)
+        np.testing.assert_allclose(
+            ground_reaction_force(robot, q, v, a, torque_profile(t)), F, atol=1e-3
+        )
         _, F_model = stance_dynamics(robot, q, v, torque_profile(t), stance_leg=0)
         np.testing.assert_allclose(F_model, F, atol=1e-3)
         assert np.allclose(ACTUATION[3:], np.eye(4))  # S maps u onto the joint rows

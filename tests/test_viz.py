@@ -243,11 +243,13 @@ def test_grf_arrow_points_along_the_force_with_1mm_per_newton(tmp_path, robot):
     import umsgpack
 
     animation = umsgpack.unpackb(window.commands[-1])
-    clip = {a["path"]: a["clip"] for a in animation["animations"]}["/meshcat/planar_biped/grf/shaft"]
+    clip = {a["path"]: a["clip"] for a in animation["animations"]}[
+        "/meshcat/planar_biped/grf/shaft"
+    ]
     tracks = {t["name"]: t["keys"] for t in clip["tracks"]}
     assert tracks[".scale"][0]["value"] == pytest.approx([1.0, 0.7848, 1.0])
-    foot_y = float(robot.data.oMf[robot.legs[0].foot_frame_id].translation[1])  # URDF offset
-    assert tracks[".position"][0]["value"] == pytest.approx([0, foot_y, 0.7848 / 2], abs=1e-9)
+    x, y, z = tracks[".position"][0]["value"]  # drawn in front of the robot (y < 0)
+    assert [x, z] == pytest.approx([0.0, 0.7848 / 2], abs=1e-9) and y < -0.1
     # the cylinder's +y axis turned to world +z: quaternion of a +90 deg turn about x
     x, y, z, w = tracks[".quaternion"][0]["value"]
     assert [abs(x), y, z, abs(w)] == pytest.approx([np.sqrt(0.5), 0, 0, np.sqrt(0.5)], abs=1e-9)
@@ -319,7 +321,9 @@ def _screenshot(exe: str, page: Path, png: Path, virtual_ms: int, profile: Path)
         f"--screenshot={png}", "--window-size=800,600", page.resolve().as_uri(),
     ]  # fmt: skip
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert png.is_file(), f"chromium wrote no screenshot (exit {run.returncode}): {run.stderr[-2000:]}"
+    assert png.is_file(), (
+        f"chromium wrote no screenshot (exit {run.returncode}): {run.stderr[-2000:]}"
+    )
     return np.asarray(Image.open(png).convert("RGB")).astype(int)
 
 
@@ -339,7 +343,7 @@ def test_html_replay_renders_the_robot_and_animates(gait_path, tmp_path):
     out = tmp_path / "replay.html"
     assert main(["replay", str(gait_path), "--html", str(out)]) == 0
     shots = {}
-    for ms in (500, 1500):
+    for ms in (500, 1250):
         png = tmp_path / f"shot_{ms}.png"
         shots[ms] = _screenshot(exe, out, png, ms, tmp_path / f"profile_{ms}")
     for ms, img in shots.items():
@@ -355,5 +359,5 @@ def test_html_replay_renders_the_robot_and_animates(gait_path, tmp_path):
     for img in shots.values():
         for mask in _colour_masks(img).values():
             robot_region |= mask
-    changed = np.abs(shots[500] - shots[1500]).sum(axis=2) > 60
-    assert (changed & robot_region).sum() > 300, "the robot did not move between 0.5 s and 1.5 s"
+    changed = np.abs(shots[500] - shots[1250]).sum(axis=2) > 60
+    assert (changed & robot_region).sum() > 300, "the robot did not move between 0.5 s and 1.25 s (1.5 steps)"

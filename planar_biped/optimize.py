@@ -1,0 +1,100 @@
+"""Optimal gaits: the user-facing entry point (``optimize_gait``) over the gait problems.
+
+One call optimizes one (robot, gait, speed, c_P) and returns a :class:`Gait` whose
+``converged`` flag is honest; a failed run raises :class:`OptimizationFailed` carrying the
+best point found as a gait (``converged`` False) so nothing is lost. Problems are built once
+per robot, gait and discretization and reused (the symbolic graph takes about a second).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from planar_biped.errors import BadInput, OptimizationFailed
+from planar_biped.gait import GAITS, Gait
+from planar_biped.robot import Robot, resolve_urdf
+
+# c_P [W/(N m)^2]: the motor copper-loss coefficient R / (k_t n)^2 (DESIGN.md, c_P protocol).
+# Calibrated to Table 1, walking cot at 2 m/s (planar-biped calibrate); see README.
+DEFAULT_C_P = 1.0e-3
+DEFAULT_MU = 0.8
+DEFAULT_DEGREE = 6
+DEFAULT_NODES = 30
+
+
+def check_inputs(speed: float, c_P: float, mu: float) -> None:
+    """One-line BadInput for non-physical options."""
+    for name, value, allow_zero in (("speed", speed, False), ("c_P", c_P, True),
+                                    ("mu", mu, False)):  # fmt: skip
+        if not isinstance(value, int | float) or not math.isfinite(value):
+            raise BadInput(f"{name} must be a finite number, got {value!r}")
+        if value < 0 or (value == 0 and not allow_zero):
+            rule = "non-negative" if allow_zero else "positive"
+            raise BadInput(f"{name} must be {rule}, got {value!r}")
+
+
+@lru_cache(maxsize=8)
+def _robot(urdf: str) -> Robot:
+    return Robot(urdf)
+
+
+@lru_cache(maxsize=8)
+def problem_for(urdf: str, gait: str, degree: int = DEFAULT_DEGREE, nodes: int = DEFAULT_NODES):
+    """The (cached) NLP of a gait for a robot (URDF path or shipped name)."""
+    robot = _robot(urdf)
+    if gait == "walking":
+        from planar_biped.walking import WalkingProblem
+
+        return WalkingProblem(robot, degree=degree, nodes=nodes)
+    if gait == "running":
+        from planar_biped.running import RunningProblem
+
+        return RunningProblem(robot, degree=degree, nodes=nodes)
+    raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
+
+
+def optimize_gait(
+    gait: str,
+    speed: float,
+    *,
+    robot: str = "human_five_link",
+    c_P: float = DEFAULT_C_P,
+    mu: float = DEFAULT_MU,
+    degree: int = DEFAULT_DEGREE,
+    nodes: int = DEFAULT_NODES,
+    warm_start: Gait | None = None,
+) -> Gait:
+    """The minimum cost-of-transport gait at an average speed [m/s].
+
+    ``robot`` is a URDF path or a shipped name; ``c_P`` [W/(N m)^2] the motor loss
+    coefficient; ``mu`` the friction coefficient; ``warm_start`` a neighbouring solution of
+    the same gait and robot (continuation). Raises OptimizationFailed (with ``.best``) when
+    the solver does not converge or the dense feasibility check fails.
+    """
+    if gait not in GAITS:
+        raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
+    check_inputs(speed, c_P, mu)
+    urdf = str(robot)
+    resolve_urdf(urdf)  # a clear error before any work
+    problem = problem_for(urdf, gait, degree, nodes)
+    guess = None
+    if warm_start is not None and warm_start.gait == gait:
+        guess = problem.guess_from(warm_start.parameters, speed)
+    result = problem.optimize(speed, c_P=c_P, mu=mu, guess=guess, urdf_given=urdf)
+    if not result.converged and guess is not None:
+        # continuation failed: a cold start from the default guess before giving up
+        cold = problem.optimize(speed, c_P=c_P, mu=mu, guess=None, urdf_given=urdf)
+        if cold.converged or cold.metrics["cot"] < result.metrics["cot"]:
+            result = cold
+    if not result.converged:
+        reasons = "; ".join(result.solver.get("reasons", [])) or result.solver.get("status")
+        raise OptimizationFailed(
+            f"no converged {gait} gait at {speed} m/s: {reasons} "
+            f"(best point: cot {result.metrics['cot']:.4f})",
+            best=result,
+        )
+    return result
+
+
+__all__ = ["DEFAULT_C_P", "DEFAULT_MU", "check_inputs", "optimize_gait", "problem_for"]
