@@ -6,13 +6,13 @@ optimizer, while the checks of them in the tests are independent of its dynamics
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from planar_biped.gait import Gait
 from planar_biped.optimize import optimize_gait
 
 
-@lru_cache(maxsize=None)
+@cache
 def optimal_gait(gait: str = "walking", speed: float = 2.0, robot: str = "human_five_link") -> Gait:
     """The converged optimal gait at a speed [m/s] with the default c_P."""
     return optimize_gait(gait, speed, robot=robot)
