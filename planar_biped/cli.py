@@ -147,8 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("gait", choices=["walking", "running"])
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
-    p.add_argument("--cp", type=float, default=None,
-                   help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)")
+    p.add_argument(
+        "--cp",
+        type=float,
+        default=None,
+        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)",
+    )
     p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
     p.add_argument("--degree", type=int, default=6, help="stance Bézier degree (default 6)")
     p.add_argument("--nodes", type=int, default=30, help="quadrature nodes (default 30)")
@@ -159,10 +163,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
     p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")
     p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
-    p.add_argument("--perturb", type=float, default=0.0,
-                   help="norm of a random initial perturbation of the reduced state")
-    p.add_argument("--no-eigenvalues", action="store_true",
-                   help="skip the Poincaré map linearization")
+    p.add_argument(
+        "--perturb",
+        type=float,
+        default=0.0,
+        help="norm of a random initial perturbation of the reduced state",
+    )
+    p.add_argument(
+        "--no-eigenvalues", action="store_true", help="skip the Poincaré map linearization"
+    )
     p.set_defaults(run=_simulate)
 
     p = sub.add_parser("replay", help="replay a gait in meshcat (live viewer or an HTML file)")

@@ -24,21 +24,27 @@ class Impact:
     v_plus: np.ndarray
     impulse: np.ndarray
     other_foot_velocity: np.ndarray
+    releases_other_foot: bool = True
 
     @property
     def admissible(self) -> bool:
-        """Touchdown pushes (Lambda_z > 0) and the released foot leaves the ground."""
-        return bool(self.impulse[1] > 0.0 and self.other_foot_velocity[1] > 0.0)
+        """Touchdown pushes (Lambda_z > 0) and, in walking, the released foot lifts off."""
+        lifts = self.other_foot_velocity[1] > 0.0 or not self.releases_other_foot
+        return bool(self.impulse[1] > 0.0 and lifts)
 
 
-def impact(robot: Robot, q: np.ndarray, v_minus: np.ndarray, touching_leg: int) -> Impact:
-    """The impact of ``touching_leg``'s foot at configuration q (legs not relabelled)."""
+def impact(
+    robot: Robot, q: np.ndarray, v_minus: np.ndarray, touching_leg: int, releases: bool = True
+) -> Impact:
+    """The impact of ``touching_leg``'s foot at configuration q (legs not relabelled);
+    ``releases``: the other foot was on the ground and must lift off (walking)."""
     J = robot.foot_jacobian(q, touching_leg)
     pin.crba(robot.model, robot.data, q)
     v_plus = pin.impulseDynamics(robot.model, robot.data, q, v_minus, J, 0.0, 0.0).copy()
     impulse = robot.data.impulse_c.copy()
     other = robot.foot_velocity(q, v_plus, 1 - touching_leg)
-    return Impact(v_plus=v_plus, impulse=impulse, other_foot_velocity=other)
+    return Impact(v_plus=v_plus, impulse=impulse, other_foot_velocity=other,
+                  releases_other_foot=releases)  # fmt: skip
 
 
 def walking_impact(robot: Robot, q: np.ndarray, v_minus: np.ndarray) -> Impact:
@@ -48,7 +54,7 @@ def walking_impact(robot: Robot, q: np.ndarray, v_minus: np.ndarray) -> Impact:
 
 def running_touchdown(robot: Robot, q: np.ndarray, v_minus: np.ndarray) -> Impact:
     """Leg 1 touches down from flight (both feet were in the air); legs not relabelled."""
-    return impact(robot, q, v_minus, touching_leg=1)
+    return impact(robot, q, v_minus, touching_leg=1, releases=False)
 
 
 def relabel(robot: Robot, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

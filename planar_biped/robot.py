@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -97,8 +98,12 @@ def _load_body(urdf: Path) -> pin.Model:
         text = urdf.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotModelError(f"cannot read URDF {urdf}: {exc}") from None
-    if "<robot" not in text:
-        raise RobotModelError(f"{urdf} is not a URDF: no <robot> element")
+    try:  # parse in Python first: urdfdom prints its own errors to the C stderr
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise RobotModelError(f"{urdf} is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"{urdf} is not a URDF: its root element is <{root.tag}>")
     try:
         return pin.buildModelFromXML(text, pin.JointModelRY(), "base_pitch")
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError with long texts
@@ -176,7 +181,7 @@ def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
         raise RobotModelError(
             f"{urdf.name} has {len(joints)} moving joints "
             f"({', '.join(model.names[j] for j in joints) or 'none'}); "
-            "a planar five-link biped has 4 (two hips, two knees)"
+            "a planar five-link biped has 4 joints (two hips, two knees)"
         )
     hips = [j for j in joints if model.parents[j] == pitch]
     if len(hips) != 2:
@@ -223,15 +228,16 @@ class Robot:
         body = _load_body(self.urdf_path)
         self.model = _free_model(body)
         self.data = self.model.createData()
+        try:
+            self.legs = _find_legs(self.model, self.urdf_path)
+        except RobotModelError as exc:
+            message = str(exc)
+            if self.urdf_path.name not in message:
+                message = f"{self.urdf_path.name}: {message}"
+            raise RobotModelError(message) from None
         self.mass = float(pin.computeTotalMass(self.model))
         if not np.isfinite(self.mass) or self.mass <= 0.0:
             raise RobotModelError(f"{self.urdf_path.name} has no mass: give its links <inertial>")
-        if self.model.nq != 7 or self.model.nv != 7:
-            raise RobotModelError(
-                f"{self.urdf_path.name}: the free model has nq={self.model.nq}, "
-                f"nv={self.model.nv}; expected 7 (x, z, pitch and 4 joints)"
-            )
-        self.legs = _find_legs(self.model, self.urdf_path)
         names = [self.model.names[self.model.getJointId("base_pitch") + 1 + k] for k in range(4)]
         self.joint_names: tuple[str, ...] = tuple(names)
         self.coordinates: tuple[str, ...] = BASE_COORDINATES + self.joint_names

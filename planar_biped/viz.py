@@ -104,7 +104,7 @@ def steps_of(
     t_sample = traj.t - traj.t[0]
     stance_sample = traj.stance.astype(float)
 
-    n = int(round(steps * step_duration * fps * slowdown)) + 1
+    n = int(np.rint(steps * step_duration * fps * slowdown)) + 1
     t = np.arange(n) / (fps * slowdown)
     k = np.minimum((t / step_duration + 1e-9).astype(int), steps - 1)
     tau = t - k * step_duration  # time within the step [s]
@@ -190,6 +190,9 @@ def _recorded_html(commands: list[bytes], title: str) -> str:
         "  for (let i = 0; i < s.length; i++) b[i] = s.charCodeAt(i);\n"
         "  viewer.handle_command_bytearray(b);\n"
         "}\n"
+        "// replay.html#t=1.5 opens paused at 1.5 s of the animation\n"
+        "const seek = /(?:^#|&)t=([0-9]*\\.?[0-9]+)/.exec(window.location.hash);\n"
+        "if (seek) { viewer.animator.pause(); viewer.animator.seek(parseFloat(seek[1])); }\n"
         "</script></body></html>\n"
     )
 
@@ -271,7 +274,11 @@ def _build_scene(
 
     vis[ROOT].delete()
     visual = pin.buildGeomFromUrdf(
-        robot.model, str(robot.urdf_path), pin.GeometryType.VISUAL, None, [str(robot.urdf_path.parent)]
+        robot.model,
+        str(robot.urdf_path),
+        pin.GeometryType.VISUAL,
+        None,
+        [str(robot.urdf_path.parent)],
     )
     viz = MeshcatVisualizer(robot.model, visual, visual)
     viz.initViewer(viewer=vis)
@@ -418,10 +425,12 @@ def replay(
     drawn by Pinocchio's ``MeshcatVisualizer``. A sphere marks the stance foot; with
     ``grf`` the ground reaction force is an arrow from the stance foot along F, ``grf_scale``
     [m/N] long per newton (default 1 mm per N). Marker and arrow are drawn at the stance
-    foot's (x, z) but just in front of the robot in y, so that the legs never hide them. ``fps`` [1/s] is the frame rate, the
-    animation plays ``slowdown`` times slower than real time, and with ``follow`` the camera
-    moves along x at the gait's mean speed. ``open_browser`` opens the HTML file or the live
-    viewer's URL in a web browser.
+    foot's (x, z) but just in front of the robot in y, so that the legs never hide them.
+    ``fps`` [1/s] is the frame rate, the animation plays ``slowdown`` times slower than real
+    time, and with ``follow`` the camera moves along x at the gait's mean speed.
+    ``open_browser`` opens the HTML file or the live viewer's URL in a web browser.
+
+    The HTML page loops the animation; ``page.html#t=1.5`` opens it paused at 1.5 s.
     """
     meshcat = _import_viz()
     if html is not None and (live or viewer is not None):

@@ -124,7 +124,7 @@ def not_a_urdf() -> str:
 BAD: dict[str, tuple[Callable[[], str] | None, str]] = {
     # case: (text maker or None for a missing file, a word the message must contain)
     "missing_file": (None, "not found"),
-    "malformed_xml": (malformed_xml, "could not be parsed"),
+    "malformed_xml": (malformed_xml, "not well-formed XML"),
     "not_a_urdf": (not_a_urdf, "not a URDF"),
     "single_pendulum": (lambda: PENDULUM, "4 joints"),
     "continuous_joint": (continuous_knee, "continuous"),
@@ -168,16 +168,10 @@ def test_check_robot_accepts_human(target: str, capfd: pytest.CaptureFixture[str
 
 # ---- the bad ones -------------------------------------------------------------------------
 
-FD_NOISE = pytest.mark.xfail(
-    strict=True,
-    reason="urdfdom (C++) prints a 2-line 'Error: XML_ERROR_PARSING_...' to fd 2 before the "
-    "package's one-line message: 3 lines on stderr",
-)
-
 
 @pytest.mark.parametrize(
     "case",
-    [pytest.param(c, marks=FD_NOISE) if c == "malformed_xml" else c for c in BAD],
+    list(BAD),
 )
 def test_check_robot_rejects_with_one_line(
     tmp_path: Path, case: str, capfd: pytest.CaptureFixture[str]
@@ -197,33 +191,15 @@ def test_check_robot_rejects_with_one_line(
 def test_malformed_xml_message_itself_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Malformed XML: the package's own (Python-level) stderr is one line and exit 2."""
+    """Malformed XML: one line on stderr (parsed in Python before urdfdom prints) and exit 2."""
     path = bad_urdf(tmp_path, "malformed_xml")
     assert main(["check-robot", str(path)]) == 2
     _, err = capsys.readouterr()
     assert len(err.splitlines()) == 1
-    assert "could not be parsed" in err and path.name in err
+    assert "not well-formed XML" in err and path.name in err
 
 
-UNCLEAR = {
-    "continuous_joint": "the nq != 7 check in Robot.__init__ runs before _find_legs, so the "
-    "message is 'the free model has nq=8, nv=7; expected 7' and never names the joint or "
-    "says 'continuous' (the hint in _find_legs is unreachable)",
-    "axes_about_x": "message names the joint but not the file",
-    "prismatic_knee": "message names the joint but not the file",
-    "legs_of_one_and_three_joints": "message names the hip but not the file",
-}
-
-
-@pytest.mark.parametrize(
-    "case",
-    [
-        pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=UNCLEAR[c]))
-        if c in UNCLEAR
-        else c
-        for c in BAD
-    ],
-)
+@pytest.mark.parametrize("case", list(BAD))
 def test_check_robot_message_names_file_and_problem(
     tmp_path: Path, case: str, capsys: pytest.CaptureFixture[str]
 ) -> None:

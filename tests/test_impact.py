@@ -207,7 +207,7 @@ def test_vertical_drop_on_one_foot_is_not_admissible_for_walking(robot: Robot) -
     q = place_foot_on_ground(robot, np.array([0.0, 1.0, 0.0, 0.25, 0.0, -0.25, 0.0]), 1)
     v = np.zeros(7)
     v[1] = -1.0  # [m/s] pure downward translation
-    result = running_touchdown(robot, q, v)
+    result = walking_impact(robot, q, v)
     assert result.impulse[1] > 0.0
     assert result.other_foot_velocity[1] < 0.0
     assert not result.admissible

@@ -147,7 +147,7 @@ def test_steps_of_tiles_steps_with_swapped_legs_and_shifted_x(gait_path, robot):
     assert len(t) == round(fps * steps * STEP_DURATION) + 1
     assert q.shape == (len(t), 7) and stance_foot.shape == grf.shape == (len(t), 2)
     np.testing.assert_allclose(np.diff(t), 1.0 / fps)
-    per_step = int(round(fps * STEP_DURATION))  # frames per step (15)
+    per_step = int(np.rint(fps * STEP_DURATION))  # frames per step (15)
     q0 = gait.trajectory.q[0]
     for k in range(steps):
         i = k * per_step
@@ -229,9 +229,9 @@ def test_replay_object_displays_inline_and_saves(recorded, tmp_path):
 
 def test_grf_arrow_points_along_the_force_with_1mm_per_newton(tmp_path, robot):
     """A vertical 784.8 N force gives a 0.7848 m vertical shaft starting at the stance foot."""
-    from planar_biped.viz import _RecordingWindow, _build_scene, steps_of
-
     import meshcat
+
+    from planar_biped.viz import _build_scene, _RecordingWindow, steps_of
 
     gait = load_gait(synthetic_gait(tmp_path, grf=np.array([0.0, 784.8])))
     frames = steps_of(gait, 1, robot=robot)
@@ -311,14 +311,14 @@ def _chromium() -> str:
     return exe
 
 
-def _screenshot(exe: str, page: Path, png: Path, virtual_ms: int, profile: Path) -> np.ndarray:
+def _screenshot(exe: str, url: str, png: Path, virtual_ms: int, profile: Path) -> np.ndarray:
     from PIL import Image
 
     cmd = [
         exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
         "--no-first-run", f"--user-data-dir={profile}", f"--virtual-time-budget={virtual_ms}",
-        f"--screenshot={png}", "--window-size=800,600", page.resolve().as_uri(),
+        f"--screenshot={png}", "--window-size=800,600", url,
     ]  # fmt: skip
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert png.is_file(), (
@@ -337,27 +337,47 @@ def _colour_masks(img: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+CAPTION_ROWS = 30  # screenshot rows [px] holding the page's caption
+
+
+def _check_robot_drawn(img: np.ndarray, label: str) -> np.ndarray:
+    """Not blank; grey, red and blue present; robot centred above a visible ground. Its mask."""
+    assert img.shape == (600, 800, 3)
+    background = np.median(img.reshape(-1, 3), axis=0)
+    differs = np.abs(img - background).sum(axis=2) > 30
+    assert differs.mean() > 0.05, f"{label}: the image is nearly uniform"
+    masks = _colour_masks(img)
+    for mask in masks.values():
+        mask[:CAPTION_ROWS] = False  # the caption and meshcat's "Open Controls" bar
+    for colour, mask in masks.items():
+        assert mask.sum() > 100, f"{label}: too few {colour} pixels ({mask.sum()})"
+    robot = masks["red"] | masks["blue"] | masks["grey"]
+    rows, cols = np.nonzero(robot)
+    assert 250 < np.median(cols) < 550, f"{label}: the robot is not centred (camera target)"
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    sand = (r > g) & (g > b + 15) & (r - b < 90) & (r > 100)  # the ground's lit colour
+    below_feet = sand[rows.max() :].mean() if rows.max() < 599 else 0.0
+    assert sand.mean() > 0.1 and below_feet > 0.3, f"{label}: no ground under the robot"
+    return robot
+
+
 def test_html_replay_renders_the_robot_and_animates(gait_path, tmp_path):
-    """`replay GAIT --html` renders in Chromium: robot colours present, the pose changes."""
+    """`replay GAIT --html` renders in Chromium (robot colours, ground); the pose changes.
+
+    The playing animation's phase at a given --virtual-time-budget varies from run to run
+    (page load runs partly on real time), so the pose comparison opens the page at two fixed
+    animation times with the file's ``#t=SECONDS`` fragment (paused there; deterministic).
+    """
     exe = _chromium()
     out = tmp_path / "replay.html"
     assert main(["replay", str(gait_path), "--html", str(out)]) == 0
-    shots = {}
-    for ms in (500, 1250):
-        png = tmp_path / f"shot_{ms}.png"
-        shots[ms] = _screenshot(exe, out, png, ms, tmp_path / f"profile_{ms}")
-    for ms, img in shots.items():
-        assert img.shape == (600, 800, 3)
-        background = np.median(img.reshape(-1, 3), axis=0)
-        differs = np.abs(img - background).sum(axis=2) > 30
-        assert differs.mean() > 0.05, f"{ms} ms: the image is nearly uniform"
-        masks = _colour_masks(img)
-        for colour, mask in masks.items():
-            assert mask.sum() > 200, f"{ms} ms: too few {colour} pixels ({mask.sum()})"
-    # the two times show different poses where the robot is drawn
-    robot_region = np.zeros((600, 800), dtype=bool)
-    for img in shots.values():
-        for mask in _colour_masks(img).values():
-            robot_region |= mask
-    changed = np.abs(shots[500] - shots[1250]).sum(axis=2) > 60
-    assert (changed & robot_region).sum() > 300, "the robot did not move between 0.5 s and 1.25 s (1.5 steps)"
+    playing = _screenshot(exe, out.resolve().as_uri(), tmp_path / "play.png", 1500, tmp_path / "p0")
+    _check_robot_drawn(playing, "playing, 1500 ms")
+    shots, regions = {}, []
+    for k, (t, ms) in enumerate(((0.25, 500), (1.0, 1500))):  # 1.5 steps apart: legs swapped
+        url = f"{out.resolve().as_uri()}#t={t}"
+        shots[t] = _screenshot(exe, url, tmp_path / f"shot_{t}.png", ms, tmp_path / f"p{k + 1}")
+        regions.append(_check_robot_drawn(shots[t], f"#t={t}"))
+    changed = np.abs(shots[0.25] - shots[1.0]).sum(axis=2) > 60
+    moved = (changed & (regions[0] | regions[1])).sum()
+    assert moved > 300, f"the robot did not move between t=0.25 s and t=1.0 s ({moved} pixels)"
