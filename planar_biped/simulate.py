@@ -70,8 +70,10 @@ class SimulationResult:
         if self.eigenvalues is not None:
             mags = ", ".join(f"{abs(e):.4g}" for e in self.eigenvalues)
             lines.append(f"Poincaré map eigenvalue magnitudes: {mags}")
-            lines.append(f"largest |eigenvalue| {np.abs(self.eigenvalues).max():.6f} "
-                         f"({'stable' if np.abs(self.eigenvalues).max() < 1 else 'unstable'})")
+            lines.append(
+                f"largest |eigenvalue| {np.abs(self.eigenvalues).max():.6f} "
+                f"({'stable' if np.abs(self.eigenvalues).max() < 1 else 'unstable'})"
+            )
         lines.append(f"restricted Poincaré map (zero dynamics) delta^2 = {self.delta_squared:.6f}")
         return "\n".join(lines)
 

@@ -365,7 +365,7 @@ def _title(gait: Gait, steps: int) -> str:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False, repr=False)
 class Replay:
     """A recorded, self-contained replay: ``.html`` (one page, no network) and its frames.
 
@@ -380,6 +380,12 @@ class Replay:
     def duration(self) -> float:
         """Playback length of the animation [s]."""
         return (len(self.frames.t) - 1) / self.fps
+
+    def __repr__(self) -> str:
+        return (
+            f"<Replay: {len(self.frames.t)} frames at {self.fps:g} fps, {self.duration:.2f} s, "
+            f"HTML {len(self.html) / 1e6:.2f} MB; .save(path) writes it>"
+        )
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the page to ``path`` atomically; returns the path."""

@@ -33,9 +33,9 @@ from planar_biped.gait import Gait
 from planar_biped.nlp import NLP, Solution
 from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
+from planar_biped.stance_phase import knee_bounds, stance_integrals, stance_terms
 from planar_biped.zero_dynamics import RobotFunctions, StanceZeroDynamics
 
-MIN_THETA_DOT = 0.2  # [rad/s] lower bound of theta_dot along the step (monotonic phase)
 SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-step, shaped 4 s (1 - s)
 MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
 MIN_LIFTOFF_SPEED = 0.01  # [m/s] upward speed of the released foot after the impact
@@ -90,15 +90,7 @@ class WalkingProblem:
         P = ca.DM(robot.swap_matrix)
         nlp = NLP()
         speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
-        knee_lower = np.full((4, M - 1), -1.6)
-        knee_upper = np.full((4, M - 1), 1.6)
-        for leg in robot.legs:  # knees not hyperextended: Bézier convex hull, sign * q >= 0
-            row = leg.knee_index - 3
-            if leg.knee_sign > 0:
-                knee_lower[row], knee_upper[row] = 0.0, 2.5
-            else:
-                knee_lower[row], knee_upper[row] = -2.5, 0.0
-        A = nlp.variable("alpha", 4, M - 1, knee_lower, knee_upper)
+        A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
         th_m = nlp.variable("theta_minus", 1, 1, 0.02, 1.2)
         sigma = nlp.variable("slack", 4, N, 0.0, np.inf)
 
@@ -115,45 +107,17 @@ class WalkingProblem:
         omega_th = v_rel[2] + ca.dot(c_b, omega_b)  # theta_dot+ per unit theta_dot-
         alpha_1 = alpha_0 + span / M * omega_b / omega_th
         alpha = ca.horzcat(alpha_0, alpha_1, A)
-        L_unit_minus = 1 / k1_m
-        delta = fn.momentum(q_m, v_plus, foot1_m) / L_unit_minus
+        delta = fn.momentum(q_m, v_plus, foot1_m) * k1_m  # L+ / L-, L- = 1 / kappa1(theta-)
 
-        units = [zd.unit(float(s), alpha, th_p, th_m) for s in Q.nodes]
-        k1 = ca.vertcat(*[o[8] for o in units])
-        k2 = ca.vertcat(*[o[9] for o in units])
-        ratio = k2 / k1
-        integral = span * ca.dot(ca.DM(Q.weights), ratio)
-        L2_minus = 2 * integral / (1 - delta**2)
-        L2 = delta**2 * L2_minus + 2 * span * (ca.DM(Q.cumulative) @ ratio)
-        th_dot = k1 * ca.sqrt(ca.fmax(L2, 1e-9))
-        step_time = span * ca.dot(ca.DM(Q.weights), 1 / th_dot)
+        integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
+        integral = integrals.integral
+        L2_minus = 2 * integral / (1 - delta**2)  # the closed-form periodic orbit
+        stance = stance_terms(
+            nlp, zd, Q, integrals, delta**2 * L2_minus, sigma, alpha=alpha, th_p=th_p,
+            th_m=th_m, c_P=c_P, mu=mu, clearance=self.swing_clearance, lift_off=False,
+        )  # fmt: skip
+        step_time = stance.duration
         step_length = foot1_m[0]
-
-        energy_rate = []  # [J/rad] electric power / theta_dot, per joint and node
-        mech_rate = []
-        for k, o in enumerate(units):
-            _, v_dir, _, _, u_g, u_v, F_g, F_v, _, _, foot1 = o
-            u = u_g + th_dot[k] ** 2 * u_v
-            F = F_g + th_dot[k] ** 2 * F_v
-            qb_rate = v_dir[3:]  # d q_b / d theta
-            mech = u * qb_rate  # [J/rad] mechanical power / theta_dot
-            energy_rate.append(c_P * u**2 / th_dot[k] + mech)
-            mech_rate.append(mech)
-            s = Q.nodes[k]
-            nlp.constrain("ground force F_z >= 0", F[1] / (m * g))
-            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / (m * g))
-            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / (m * g))
-            nlp.constrain("swing foot above ground", foot1[1] - SWING_CLEARANCE * 4 * s * (1 - s))
-        for s, L2_end in ((0.0, delta**2 * L2_minus), (1.0, L2_minus)):  # step ends
-            o = zd.unit(s, alpha, th_p, th_m)
-            F = o[6] + o[8] ** 2 * ca.fmax(L2_end, 0) * o[7]
-            nlp.constrain("ground force F_z >= 0", F[1] / (m * g))
-            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / (m * g))
-            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / (m * g))
-        energy_rate = ca.horzcat(*energy_rate)  # 4 x N
-        nlp.constrain("slack >= electric power", sigma - energy_rate)
-        nlp.constrain("theta_dot > 0", th_dot**2 - MIN_THETA_DOT**2)
-        nlp.constrain("kappa1 > 0", 1 / k1)
         nlp.constrain("orbit integral > 0", integral / (m * g))
         nlp.constrain("delta^2 < 1", 1 - delta**2, 1e-3)
         nlp.constrain("delta > 0", delta)
@@ -168,9 +132,8 @@ class WalkingProblem:
         nlp.constrain("swing foot touches down at theta-", foot1_m[1], 0.0, 0.0)
         nlp.constrain("step length > 0", step_length, 0.05)
         nlp.constrain("average speed", step_length - speed * step_time, 0.0, 0.0)
-        work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
-        nlp.objective = work / (m * g * step_length)
-        mech = ca.horzcat(*mech_rate)
+        nlp.objective = stance.work / (m * g * step_length)
+        mech = stance.mech_rate
         self.outputs = nlp.function(
             "walking_outputs",
             {
@@ -181,7 +144,7 @@ class WalkingProblem:
                 "delta": delta,
                 "step_time": step_time,
                 "step_length": step_length,
-                "energy_rate": energy_rate,
+                "energy_rate": stance.energy_rate,
                 "cot": nlp.objective,
                 "positive_work": span
                 * ca.sum1(ca.fmax(mech, 0))

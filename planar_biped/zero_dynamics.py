@@ -153,3 +153,61 @@ class StanceZeroDynamics:
     def swap_joints(self) -> np.ndarray:
         """The 4x4 leg relabelling of the joint block q_b (with axis signs)."""
         return self.robot.swap_matrix[3:, 3:]
+
+
+class FlightZeroDynamics:
+    """The flight phase reduced to the ballistic centre of mass and the pitch.
+
+    In flight the joints follow Bézier curves h_f(alpha_f, s_f) in s_f = t / T_f; the centre
+    of mass is ballistic and the angular momentum L_c about it is constant, so the pitch rate
+    follows from L_c = A_p(q_b) pitch_dot + A_b(q_b) . qb_dot (A does not depend on the pitch:
+    a planar body's inertia about its centre of mass is invariant under rotation), and the
+    pitch is its time integral. ``pitch_rate(s_f, alpha_f, T_f, L_c)`` gives pitch_dot
+    [rad/s]; ``node(s_f, alpha_f, T_f, pitch, com0, vcom0, L_c)`` gives q, v, a (7 each), u (4)
+    [N m], foot 0 and foot 1 (x, z) [m], with com0, vcom0 the (x, z) centre of mass position
+    [m] and velocity [m/s] at lift-off (t = 0).
+    """
+
+    def __init__(self, functions: RobotFunctions, degree: int = 3) -> None:
+        if degree < 3:
+            raise ValueError(f"flight Bézier degree must be at least 3, got {degree}")
+        self.functions = functions
+        self.robot = functions.robot
+        self.degree = degree
+        s = ca.SX.sym("s_f")
+        alpha = ca.SX.sym("alpha_f", 4, degree + 1)
+        T, L_c, pitch = ca.SX.sym("T_f"), ca.SX.sym("L_c"), ca.SX.sym("pitch")
+        com0, vcom0 = ca.SX.sym("com0", 2), ca.SX.sym("vcom0", 2)
+        qb, dh, ddh = bezier(alpha, s)
+        qb_dot, qb_acc = dh / T, ddh / T**2
+        rate = self._pitch_rate(qb, qb_dot, L_c)
+        self.pitch_rate = ca.Function("pitch_rate", [s, alpha, T, L_c], [rate])
+        fn = functions
+        g_vec = ca.DM([0.0, -self.robot.gravity_acceleration])
+        t = s * T
+        com = com0 + vcom0 * t + 0.5 * g_vec * t**2
+        vcom = vcom0 + g_vec * t
+        _, _, c_rel = fn.kinematics(ca.vertcat(0, 0, pitch, qb))
+        q = ca.vertcat(com - c_rel, pitch, qb)
+        rest = ca.vertcat(rate, qb_dot)
+        v_rest = ca.vertcat(0, 0, rest)
+        vcom_rest, _ = fn.centroidal(q, v_rest)
+        v = ca.vertcat(vcom - vcom_rest, rest)
+        M, h, _, _, _, _ = fn.dynamics(q, v)
+        a_base = ca.solve(M[:3, :3], -(M[:3, 3:] @ qb_acc + h[:3]))
+        a = ca.vertcat(a_base, qb_acc)
+        u = M[3:, :] @ a + h[3:]
+        foot0, foot1, _ = fn.kinematics(q)
+        self.node = ca.Function(
+            "flight_node", [s, alpha, T, pitch, com0, vcom0, L_c], [q, v, a, u, foot0, foot1],
+            ["s_f", "alpha_f", "T_f", "pitch", "com0", "vcom0", "L_c"],
+            ["q", "v", "a", "u", "foot0", "foot1"],
+        )  # fmt: skip
+
+    def _pitch_rate(self, qb, qb_dot, L_c):
+        q = ca.vertcat(0, 0, 0, qb)
+        v = ca.SX.sym("v", 7)
+        _, L = self.functions.centroidal(q, v)
+        A = ca.jacobian(L, v)  # L is linear in v
+        A = ca.substitute(A, v, ca.DM.zeros(7))
+        return (L_c - A[0, 3:] @ qb_dot) / A[0, 2]
