@@ -92,7 +92,7 @@ def stance_terms(
     """Adds the stance constraints to ``nlp`` and returns time, cost and rates.
 
     Constraints: F_z >= 0 and |F_x| <= mu F_z at the nodes and both ends (with ``lift_off``,
-    F_z = 0 at theta-: running), the swing foot above a clearance profile
+    F = 0 at theta-: running), the swing foot above a clearance profile
     ``clearance * 4 s (1 - s)`` [m], theta_dot > 0, kappa1 > 0, sigma >= energy rate.
     """
     robot = zd.robot
@@ -121,8 +121,8 @@ def stance_terms(
     for s, L2_end in ((0.0, L2_plus), (1.0, L2_minus)):  # the step's ends
         o = zd.unit(s, alpha, th_p, th_m)
         F = o[6] + o[8] ** 2 * ca.fmax(L2_end, 0) * o[7]
-        if lift_off and s == 1.0:
-            nlp.constrain("lift-off: F_z = 0 at theta-", F[1] / weight, 0.0, 0.0)
+        if lift_off and s == 1.0:  # F_z = 0 closes the friction cone: F_x = 0 too
+            nlp.constrain("lift-off: F = 0 at theta-", F / weight, 0.0, 0.0)
         else:
             nlp.constrain("ground force F_z >= 0", F[1] / weight)
             force_constraints(F)
