@@ -21,10 +21,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from planar_biped.controller import PDGains, StanceConstraints, stance_control
+from planar_biped.controller import (
+    FlightConstraints,
+    PDGains,
+    StanceConstraints,
+    flight_control,
+    stance_control,
+)
 from planar_biped.errors import BadInput, ComputationFailed
 from planar_biped.gait import Gait
-from planar_biped.impact import walking_impact
+from planar_biped.impact import running_touchdown, walking_impact
 from planar_biped.robot import Robot
 from planar_biped.zero_dynamics import phase_weights
 
@@ -51,6 +57,7 @@ class SimulationResult:
     final_state: tuple[np.ndarray, np.ndarray] | None = None
     failure: str = ""
     post_impact_states: list[np.ndarray] = field(default_factory=list)
+    gait: str = "walking"
 
     def report(self) -> str:
         """Per step duration and speed, then the Poincaré eigenvalues and delta^2."""
@@ -74,7 +81,10 @@ class SimulationResult:
                 f"largest |eigenvalue| {np.abs(self.eigenvalues).max():.6f} "
                 f"({'stable' if np.abs(self.eigenvalues).max() < 1 else 'unstable'})"
             )
-        lines.append(f"restricted Poincaré map (zero dynamics) delta^2 = {self.delta_squared:.6f}")
+        if self.gait == "walking":
+            lines.append(
+                f"restricted Poincaré map (zero dynamics): delta^2 = {self.delta_squared:.6f}"
+            )
         return "\n".join(lines)
 
 
@@ -82,26 +92,33 @@ def _rel(x: float, ref: float) -> str:
     return f"{100 * (x - ref) / ref:+.3f} %"
 
 
-class WalkingSimulator:
-    """The closed-loop hybrid system of a walking gait."""
+class GaitSimulator:
+    """The closed-loop hybrid system of a walking or running gait."""
 
     def __init__(self, robot: Robot, gait: Gait, gains: PDGains | None = None) -> None:
-        if gait.gait != "walking":
-            raise BadInput(f"simulate supports walking gaits here, not {gait.gait!r}")
         self.robot = robot
         self.gait = gait
+        self.running = gait.gait == "running"
         p = gait.parameters
         c = np.zeros(7)
         c[2] = 1.0
         c[3:] = phase_weights(robot)
-        self.constraints = StanceConstraints(
-            alpha=np.asarray(p["alpha"], dtype=float),
-            theta_plus=float(p["theta_plus"]),
-            theta_minus=float(p["theta_minus"]),
-            c=c,
-        )
+        try:
+            self.constraints = StanceConstraints(
+                alpha=np.asarray(p["alpha"], dtype=float),
+                theta_plus=float(p["theta_plus"]),
+                theta_minus=float(p["theta_minus"]),
+                c=c,
+            )
+            self.flight = None
+            if self.running:
+                alpha_f = np.asarray(p["alpha_flight"], dtype=float)
+                self.flight = FlightConstraints(alpha_f, float(p["flight_duration"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BadInput(f"gait parameters incomplete for simulation: {exc}") from None
         self.gains = gains or PDGains.critically_damped()
         self.nominal_duration = float(gait.metrics["step_duration"])
+        self._fall_height = 0.3 * robot.segment_lengths()[0][0]
 
     # ---- state <-> stance coordinates --------------------------------------------------
     def full_state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,43 +135,96 @@ class WalkingSimulator:
     def reduced_state(q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.concatenate([q[2:], v[2:]])
 
-    # ---- one step ------------------------------------------------------------------------
-    def step(self, q0: np.ndarray, v0: np.ndarray):
-        """Integrate one stance phase to touchdown; returns (q-, v-, record) or a failure."""
+    # ---- phases ----------------------------------------------------------------------------
+    def _integrate(self, rhs, x0, events, t_max):
+        for e in events:
+            e.terminal = True
+        return solve_ivp(rhs, (0.0, t_max), x0, method="DOP853", rtol=1e-10, atol=1e-10,
+                         events=events, dense_output=True)  # fmt: skip
+
+    def _stance(self, q0, v0):
         robot, cons, gains = self.robot, self.constraints, self.gains
-        stats = {"min_fz": np.inf, "max_y": 0.0}
 
         def rhs(_t, x):
-            q, v = x[:7], x[7:]
-            _, a, _ = stance_control(robot, cons, q, v, gains)
-            return np.concatenate([v, a])
+            _, a, _ = stance_control(robot, cons, x[:7], x[7:], gains)
+            return np.concatenate([x[7:], a])
+
+        def touchdown(_t, x):  # walking: the swing foot reaches the ground
+            return robot.foot_position(x[:7], 1)[1]
+
+        def lift_off(_t, x):  # running: the normal force reaches zero
+            return stance_control(robot, cons, x[:7], x[7:], gains)[2][1]
+
+        def fell(_t, x):
+            return x[1] - self._fall_height
+
+        touchdown.direction = lift_off.direction = fell.direction = -1
+        ending = lift_off if self.running else touchdown
+        events = [ending, fell] + ([touchdown] if self.running else [])
+        sol = self._integrate(rhs, np.concatenate([q0, v0]), events, 4 * self.nominal_duration)
+        if sol.status != 1 or len(sol.t_events[0]) == 0:
+            scuffed = self.running and len(sol.t_events[2]) > 0
+            what = "swing foot hit the ground" if scuffed else "robot fell or stopped"
+            return None, f"the stance phase did not end normally (the {what})"
+        t_end = float(sol.t_events[0][0])
+        min_fz, max_y = np.inf, 0.0
+        for t in np.linspace(0.0, t_end, 40):
+            x = sol.sol(t)
+            _, _, F = stance_control(robot, cons, x[:7], x[7:], gains)
+            y, *_ = cons.output_terms(x[:7], x[7:])
+            min_fz, max_y = min(min_fz, float(F[1])), max(max_y, float(np.abs(y).max()))
+        return (sol.y_events[0][0], t_end, min_fz, max_y), ""
+
+    def _flight_phase(self, q0, v0):
+        robot, cons, gains = self.robot, self.flight, self.gains
+
+        def rhs(t, x):
+            _, a = flight_control(robot, cons, x[:7], x[7:], t, gains)
+            return np.concatenate([x[7:], a])
 
         def touchdown(_t, x):
             return robot.foot_position(x[:7], 1)[1]
 
-        def fell(_t, x):  # the trunk's root below a third of its standing height
-            return x[1] - 0.3 * self.robot.segment_lengths()[0][0]
+        def scuff(t, x):  # the rear foot must stay up (after the first instants)
+            return robot.foot_position(x[:7], 0)[1] + (1e-3 if t < 0.2 * cons.duration else 0.0)
 
-        touchdown.terminal, touchdown.direction = True, -1
-        fell.terminal, fell.direction = True, -1
-        sol = solve_ivp(
-            rhs, (0.0, 4.0 * self.nominal_duration), np.concatenate([q0, v0]),
-            method="DOP853", rtol=1e-10, atol=1e-10, events=[touchdown, fell], dense_output=True,
-        )  # fmt: skip
+        touchdown.direction = scuff.direction = -1
+        sol = self._integrate(rhs, np.concatenate([q0, v0]), [touchdown, scuff],
+                              5 * cons.duration + 0.2)  # fmt: skip
         if sol.status != 1 or len(sol.t_events[0]) == 0:
-            return None, "no touchdown (the robot fell or stopped)"
+            return None, "the flight phase did not end with a touchdown of the front foot"
+        max_y = 0.0
         t_end = float(sol.t_events[0][0])
-        for t in np.linspace(0.0, t_end, 60):
+        for t in np.linspace(0.0, t_end, 20):
             x = sol.sol(t)
-            _, _, F = stance_control(robot, cons, x[:7], x[7:], gains)
-            y, *_ = cons.output_terms(x[:7], x[7:])
-            stats["min_fz"] = min(stats["min_fz"], float(F[1]))
-            stats["max_y"] = max(stats["max_y"], float(np.abs(y).max()))
-        x = sol.y_events[0][0]
+            y, *_ = cons.output_terms(x[:7], x[7:], t)
+            max_y = max(max_y, float(np.abs(y).max()))
+        return (sol.y_events[0][0], t_end, max_y), ""
+
+    # ---- one step ------------------------------------------------------------------------
+    def step(self, q0: np.ndarray, v0: np.ndarray):
+        """One step to the next touchdown: ((q-, v-, record), "") or (None, failure)."""
+        robot = self.robot
+        stance_x = float(robot.foot_position(q0, 0)[0])
+        out, failure = self._stance(q0, v0)
+        if out is None:
+            return None, failure
+        x, duration, min_fz, max_y = out
+        if self.running:
+            flight, failure = self._flight_phase(x[:7], x[7:])
+            if flight is None:
+                return None, failure
+            x, t_flight, max_y_flight = flight
+            duration += t_flight
+            max_y = max(max_y, max_y_flight)
         q, v = x[:7], x[7:]
-        length = float(robot.foot_position(q, 1)[0] - robot.foot_position(q, 0)[0])
-        record = StepRecord(t_end, length, length / t_end, stats["min_fz"], stats["max_y"])
+        length = float(robot.foot_position(q, 1)[0] - stance_x)
+        record = StepRecord(duration, length, length / duration, min_fz, max_y)
         return (q, v, record), ""
+
+    def touchdown(self, q: np.ndarray, v: np.ndarray):
+        """The impact map of the gait, legs not relabelled."""
+        return (running_touchdown if self.running else walking_impact)(self.robot, q, v)
 
     def poincare(self, z: np.ndarray) -> np.ndarray:
         """P(z): the next post-impact reduced state."""
@@ -163,7 +233,7 @@ class WalkingSimulator:
         if out is None:
             raise ComputationFailed(f"Poincaré map: {failure}")
         q, v, _ = out
-        hit = walking_impact(self.robot, q, v)
+        hit = self.touchdown(q, v)
         return self.reduced_state(self.robot.swap_legs(q), self.robot.swap_legs(hit.v_plus))
 
     def poincare_jacobian(self, z: np.ndarray, eps: float = 1e-6) -> np.ndarray:
@@ -192,9 +262,9 @@ def simulate(
     if steps < 1:
         raise BadInput(f"--steps must be at least 1, got {steps}")
     robot = robot or Robot(gait.resolve_urdf())
-    sim = WalkingSimulator(robot, gait, gains)
+    sim = GaitSimulator(robot, gait, gains)
     traj = gait.trajectory
-    z0 = WalkingSimulator.reduced_state(traj.q[0], traj.v[0])
+    z0 = GaitSimulator.reduced_state(traj.q[0], traj.v[0])
     if perturbation:
         d = np.random.default_rng(seed).normal(size=z0.size)
         z0 = z0 + perturbation * d / np.linalg.norm(d)
@@ -206,18 +276,18 @@ def simulate(
             break
         q_pre, v_pre, record = out
         records.append(record)
-        hit = walking_impact(robot, q_pre, v_pre)
+        hit = sim.touchdown(q_pre, v_pre)
         if not hit.admissible:
             failure = f"step {k + 1}: impact not admissible (impulse {hit.impulse})"
             break
         q, v = robot.swap_legs(q_pre), robot.swap_legs(hit.v_plus)
         q[:2] -= robot.foot_position(q, 0)  # put the new stance foot at the origin
-        states.append(WalkingSimulator.reduced_state(q, v))
+        states.append(GaitSimulator.reduced_state(q, v))
         if progress:
             progress(k + 1, steps, record)
     eig = None
     if eigenvalues and not failure:
-        z_star = WalkingSimulator.reduced_state(traj.q[0], traj.v[0])
+        z_star = GaitSimulator.reduced_state(traj.q[0], traj.v[0])
         eig = np.linalg.eigvals(sim.poincare_jacobian(z_star))
         eig = eig[np.argsort(-np.abs(eig))]
     return SimulationResult(
@@ -229,4 +299,5 @@ def simulate(
         final_state=(q, v),
         failure=failure,
         post_impact_states=states,
+        gait=gait.gait,
     )

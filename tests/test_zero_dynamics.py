@@ -317,17 +317,12 @@ def nlp_functions():
     """f, g of the walking NLP and their CasADi derivatives, as functions of (x, p)."""
     problem = problem_for("human_five_link", "walking", DEFAULT_DEGREE, DEFAULT_NODES)
     nlp = problem.nlp
-    x = nlp.x
-    p = ca.vertcat(*(ca.SX.sym(n) for n in ("speed", "c_P", "mu")))
-    # the NLP declares its parameters in the order speed, c_P, mu: substitute ours for them
-    declared = ca.symvar(ca.vertcat(nlp.objective, nlp.g))
-    params = [s for s in declared if s.name() in ("speed", "c_P", "mu")]
-    order = {s.name(): k for k, s in enumerate(params)}
-    assert set(order) == {"speed", "c_P", "mu"}
-    ours = [p[["speed", "c_P", "mu"].index(s.name())] for s in params]
-    f, g = ca.substitute([nlp.objective, nlp.g], params, ours)
-    values = ca.Function("fg", [x, p], [f, g])
-    exact = ca.Function("derivatives", [x, p], [ca.gradient(f, x), ca.jacobian(g, x)])
+    # nlp.function(...) takes (x, p) with p in the declared order (speed, c_P, mu)
+    values = nlp.function("fg", {"f": nlp.objective, "g": nlp.g})
+    exact = nlp.function(
+        "derivatives",
+        {"grad": ca.gradient(nlp.objective, nlp.x), "jac": ca.jacobian(nlp.g, nlp.x)},
+    )
     return problem, values, exact
 
 
