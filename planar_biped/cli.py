@@ -54,9 +54,15 @@ def _optimize(args: argparse.Namespace) -> int:
     print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
     try:
         gait = optimize_gait(
-            args.gait, args.speed, robot=args.robot, c_P=c_P, mu=args.mu,
-            degree=args.degree, nodes=args.nodes, warm_start=warm,
-        )  # fmt: skip
+            args.gait,
+            args.speed,
+            robot=args.robot,
+            c_P=c_P,
+            mu=args.mu,
+            degree=args.degree,
+            nodes=args.nodes,
+            warm_start=warm,
+        )
     except OptimizationFailed as exc:
         if args.out and exc.best is not None:
             best = Path(args.out).with_suffix(".unconverged.json")
@@ -65,8 +71,10 @@ def _optimize(args: argparse.Namespace) -> int:
         raise
     print(_format_metrics(gait))
     solver = gait.solver
-    print(f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
-          f"{solver['wall_time']:.2f} s")  # fmt: skip
+    print(
+        f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
+        f"{solver['wall_time']:.2f} s"
+    )
     if args.out:
         save_gait(gait, args.out)
         print(f"wrote {args.out}")
@@ -86,10 +94,48 @@ def _simulate(args: argparse.Namespace) -> int:
     def progress(k: int, n: int, record) -> None:
         print(f"  simulated step {k}/{n}", file=sys.stderr, flush=True)
 
-    result = simulate(gait, robot, steps=args.steps, perturbation=args.perturb,
-                      eigenvalues=not args.no_eigenvalues, progress=progress)  # fmt: skip
+    result = simulate(
+        gait,
+        robot,
+        steps=args.steps,
+        perturbation=args.perturb,
+        eigenvalues=not args.no_eigenvalues,
+        progress=progress,
+    )
     print(result.report())
     return 1 if result.failure else 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from planar_biped.optimize import DEFAULT_C_P, check_inputs
+    from planar_biped.sweep import SweepInterrupted, parse_gaits, parse_speeds, run_sweep
+
+    speeds = parse_speeds(args.speeds)
+    gaits = parse_gaits(args.gaits)
+    c_P = DEFAULT_C_P if args.cp is None else args.cp
+    check_inputs(speeds[0], c_P, args.mu)
+    try:
+        result = run_sweep(
+            args.out,
+            speeds=speeds,
+            gaits=gaits,
+            robot=args.robot,
+            c_P=c_P,
+            mu=args.mu,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+        )
+    except SweepInterrupted as stop:
+        done = sum(p.converged for pts in stop.result.points.values() for p in pts)
+        print(
+            f"planar-biped: sweep interrupted; {done} finished gaits kept in {args.out} "
+            "(run the same command again to resume)",
+            file=sys.stderr,
+        )
+        return 130
+    print(result.summary())
+    print(f"wrote {args.out}/sweep.json, sweep.csv, table1.md, gaits/ and the figures")
+    return 0
 
 
 def _wait_until_interrupted() -> None:
@@ -159,6 +205,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
     p.add_argument("--out", metavar="FILE", help="write the gait file (only when converged)")
     p.set_defaults(run=_optimize)
+
+    p = sub.add_parser("sweep", help="the walk-to-run transition study over a speed range")
+    p.add_argument("--speeds", default="1.5:2.5:0.1", help="start:stop:step [m/s] or a list")
+    p.add_argument("--gaits", default="walking,running", help="comma-separated gaits")
+    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument(
+        "--cp",
+        type=float,
+        default=None,
+        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)",
+    )
+    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+    p.add_argument("--out", default="sweep_out", help="output folder (default sweep_out)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster (e.g. tcp://host:8786)",
+    )
+    p.set_defaults(run=_sweep)
 
     p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
     p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")

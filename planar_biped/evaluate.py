@@ -53,9 +53,15 @@ def stance_in_time(zd: StanceZeroDynamics, alpha, th_p: float, th_m: float, L_pl
     reached.terminal, reached.direction = True, 1
     t_max = 20.0 * abs(span) / max(kappas(th_p)[0] * L_plus, 1e-6)
     sol = solve_ivp(
-        rhs, (0.0, t_max), [th_p, L_plus], method="DOP853", rtol=1e-11, atol=1e-11,
-        events=reached, dense_output=True,
-    )  # fmt: skip
+        rhs,
+        (0.0, t_max),
+        [th_p, L_plus],
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-11,
+        events=reached,
+        dense_output=True,
+    )
     if sol.status != 1:
         return None, sol
     return float(sol.t_events[0][0]), sol
@@ -91,14 +97,21 @@ def flight_samples(fz: FlightZeroDynamics, orbit: RunningOrbit, q_lo, com0, vcom
     def rate(_t: float, _y: np.ndarray) -> list[float]:
         return [T * float(fz.pitch_rate(_t, alpha_f, T, L_c))]
 
-    pitch = solve_ivp(rate, (0.0, 1.0), [q_lo[2]], method="DOP853", rtol=1e-12, atol=1e-12,
-                      dense_output=True).sol(s)[0]  # fmt: skip
+    pitch = solve_ivp(
+        rate, (0.0, 1.0), [q_lo[2]], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True
+    ).sol(s)[0]
     n = len(s)
-    out = fz.node.map(n)(s[None, :], np.tile(alpha_f, (1, n)), T, pitch[None, :],
-                         np.asarray(com0)[:, None], np.asarray(vcom0)[:, None], L_c)  # fmt: skip
+    out = fz.node.map(n)(
+        s[None, :],
+        np.tile(alpha_f, (1, n)),
+        T,
+        pitch[None, :],
+        np.asarray(com0)[:, None],
+        np.asarray(vcom0)[:, None],
+        L_c,
+    )
     q, v, a, u, foot0, foot1 = (np.asarray(o).T for o in out)
-    return {"q": q, "v": v, "a": a, "u": u, "F": np.zeros((n, 2)), "foot0": foot0,
-            "swing": foot1}  # fmt: skip
+    return {"q": q, "v": v, "a": a, "u": u, "F": np.zeros((n, 2)), "foot0": foot0, "swing": foot1}
 
 
 # ---- shared assembly --------------------------------------------------------------------
@@ -148,24 +161,38 @@ def _trajectory(robot: Robot, t, phase, parts: list[dict]) -> Trajectory:
 
 
 def _assemble(
-    kind: str, problem, orbit, solution: Solution, *, speed, c_P, mu, urdf_given, reasons,
-    metrics, trajectory, cot_quadrature,
-) -> Gait:  # fmt: skip
+    kind: str,
+    problem,
+    orbit,
+    solution: Solution,
+    *,
+    speed,
+    c_P,
+    mu,
+    urdf_given,
+    reasons,
+    metrics,
+    trajectory,
+    cot_quadrature,
+) -> Gait:
     robot = problem.robot
     if not solution.converged:
-        reasons.insert(0, f"IPOPT: {solution.status} (worst: {solution.worst_constraint}, "
-                          f"{solution.max_violation:.2e})")  # fmt: skip
+        reasons.insert(
+            0,
+            f"IPOPT: {solution.status} (worst: {solution.worst_constraint}, "
+            f"{solution.max_violation:.2e})",
+        )
     speed_found = metrics["step_length"] / metrics["step_duration"]
     if abs(speed_found - speed) > SPEED_TOLERANCE * speed:
         reasons.append(f"average speed {speed_found:.4f} m/s differs from {speed}")
     if not 0.0 < metrics["delta"] < 1.0:
         reasons.append(f"delta = {metrics['delta']:.4f} is not in (0, 1)")
     reasons += _knee_checks(robot, trajectory.q)
-    parameters = {**orbit.to_dict(), "degree": problem.degree,
-                  "nodes": problem.quadrature.size}  # fmt: skip
+    parameters = {**orbit.to_dict(), "degree": problem.degree, "nodes": problem.quadrature.size}
     if kind == "running":
-        parameters.update(flight_degree=problem.flight_degree,
-                          flight_nodes=problem.flight_quadrature.size)  # fmt: skip
+        parameters.update(
+            flight_degree=problem.flight_degree, flight_nodes=problem.flight_quadrature.size
+        )
     return Gait(
         gait=kind,
         speed=float(speed),
@@ -210,9 +237,15 @@ def _torques(robot: Robot, u: np.ndarray) -> dict:
 
 # ---- walking ----------------------------------------------------------------------------
 def walking_gait(
-    problem: WalkingProblem, orbit: WalkingOrbit, solution: Solution, *, speed: float,
-    c_P: float, mu: float, urdf_given: str | None = None,
-) -> Gait:  # fmt: skip
+    problem: WalkingProblem,
+    orbit: WalkingOrbit,
+    solution: Solution,
+    *,
+    speed: float,
+    c_P: float,
+    mu: float,
+    urdf_given: str | None = None,
+) -> Gait:
     """The sampled walking gait with its Table 1 metrics and an honest ``converged`` flag."""
     robot, zd = problem.robot, problem.zd
     args = (zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
@@ -230,28 +263,50 @@ def walking_gait(
     if not hits.admissible:
         reasons.append("impact not admissible (Lambda_z <= 0 or the released foot stays down)")
     L_minus = robot.angular_momentum(q_end, v_end, robot.foot_position(q_end, 0))
-    metrics = energy_metrics(t_dense, dense["u"], dense["v"][:, 3:], c_P=c_P,
-                             weight_times_length=weight_length)  # fmt: skip
+    metrics = energy_metrics(
+        t_dense, dense["u"], dense["v"][:, 3:], c_P=c_P, weight_times_length=weight_length
+    )
     metrics.update(_torques(robot, dense["u"]))
     metrics.update(_impact_metrics(robot, q_end, v_end, hits, weight_length, L_minus))
-    metrics.update(step_length=step_length, step_duration=duration,
-                   step_frequency=1.0 / duration, stance_duration=duration,
-                   flight_duration=0.0)  # fmt: skip
+    metrics.update(
+        step_length=step_length,
+        step_duration=duration,
+        step_frequency=1.0 / duration,
+        stance_duration=duration,
+        flight_duration=0.0,
+    )
     reasons += _stance_checks(dense, robot, mu, problem.swing_clearance, lift_off=False)
     t = np.linspace(0.0, duration, FILE_SAMPLES)
     file = stance_samples(*args, ode, t)
     trajectory = _trajectory(robot, t, ["stance"] * FILE_SAMPLES, [file])
     cot_quadrature = float(problem.outputs(solution.x, [speed, c_P, mu])[8])
-    return _assemble("walking", problem, orbit, solution, speed=speed, c_P=c_P, mu=mu,
-                     urdf_given=urdf_given, reasons=reasons, metrics=metrics,
-                     trajectory=trajectory, cot_quadrature=cot_quadrature)  # fmt: skip
+    return _assemble(
+        "walking",
+        problem,
+        orbit,
+        solution,
+        speed=speed,
+        c_P=c_P,
+        mu=mu,
+        urdf_given=urdf_given,
+        reasons=reasons,
+        metrics=metrics,
+        trajectory=trajectory,
+        cot_quadrature=cot_quadrature,
+    )
 
 
 # ---- running ----------------------------------------------------------------------------
 def running_gait(
-    problem: RunningProblem, orbit: RunningOrbit, solution: Solution, *, speed: float,
-    c_P: float, mu: float, urdf_given: str | None = None,
-) -> Gait:  # fmt: skip
+    problem: RunningProblem,
+    orbit: RunningOrbit,
+    solution: Solution,
+    *,
+    speed: float,
+    c_P: float,
+    mu: float,
+    urdf_given: str | None = None,
+) -> Gait:
     """The sampled running gait (stance then flight) with metrics and an honest flag."""
     robot, zd, fz = problem.robot, problem.zd, problem.fz
     args = (zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
@@ -274,15 +329,21 @@ def running_gait(
     if not hits.admissible:
         reasons.append("touchdown impulse not admissible (Lambda_z <= 0)")
     L_minus = robot.angular_momentum(q_lo, v_lo, robot.foot_position(q_lo, 0))
-    energy = [energy_metrics(t, p["u"], p["v"][:, 3:], c_P=c_P, weight_times_length=weight_length)
-              for t, p in ((t_stance, stance), (s_flight * T_f, flight))]  # fmt: skip
+    energy = [
+        energy_metrics(t, p["u"], p["v"][:, 3:], c_P=c_P, weight_times_length=weight_length)
+        for t, p in ((t_stance, stance), (s_flight * T_f, flight))
+    ]
     metrics = {k: energy[0][k] + energy[1][k] for k in energy[0]}
     metrics.update(_torques(robot, np.vstack([stance["u"], flight["u"]])))
     metrics.update(_impact_metrics(robot, q_td, v_td, hits, weight_length, L_minus))
     duration = T_s + T_f
-    metrics.update(step_length=step_length, step_duration=duration,
-                   step_frequency=1.0 / duration, stance_duration=T_s,
-                   flight_duration=T_f)  # fmt: skip
+    metrics.update(
+        step_length=step_length,
+        step_duration=duration,
+        step_frequency=1.0 / duration,
+        stance_duration=T_s,
+        flight_duration=T_f,
+    )
     reasons += _stance_checks(stance, robot, mu, problem.swing_clearance, lift_off=True)
     weight = robot.mass * robot.gravity_acceleration
     if abs(stance["F"][-1, 1]) > FORCE_TOLERANCE * weight:
@@ -303,6 +364,17 @@ def running_gait(
     phase = ["stance" if flag else "flight" for flag in in_stance]
     trajectory = _trajectory(robot, t, phase, parts)
     cot_quadrature = float(problem.outputs(solution.x, [speed, c_P, mu])[12])
-    return _assemble("running", problem, orbit, solution, speed=speed, c_P=c_P, mu=mu,
-                     urdf_given=urdf_given, reasons=reasons, metrics=metrics,
-                     trajectory=trajectory, cot_quadrature=cot_quadrature)  # fmt: skip
+    return _assemble(
+        "running",
+        problem,
+        orbit,
+        solution,
+        speed=speed,
+        c_P=c_P,
+        mu=mu,
+        urdf_given=urdf_given,
+        reasons=reasons,
+        metrics=metrics,
+        trajectory=trajectory,
+        cot_quadrature=cot_quadrature,
+    )

@@ -26,9 +26,20 @@ FORMAT = "planar_biped.gait"
 VERSION = 1
 GAITS = ("walking", "running")
 METRICS = (
-    "cot", "w_stat", "w_imp", "w_mech_neg", "delta", "u_max", "u_max_hip", "u_max_knee",
-    "step_length", "step_frequency", "step_duration", "stance_duration", "flight_duration",
-)  # fmt: skip
+    "cot",
+    "w_stat",
+    "w_imp",
+    "w_mech_neg",
+    "delta",
+    "u_max",
+    "u_max_hip",
+    "u_max_knee",
+    "step_length",
+    "step_frequency",
+    "step_duration",
+    "stance_duration",
+    "flight_duration",
+)
 MIN_SAMPLES = 200
 
 

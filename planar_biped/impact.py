@@ -43,8 +43,9 @@ def impact(
     v_plus = pin.impulseDynamics(robot.model, robot.data, q, v_minus, J, 0.0, 0.0).copy()
     impulse = robot.data.impulse_c.copy()
     other = robot.foot_velocity(q, v_plus, 1 - touching_leg)
-    return Impact(v_plus=v_plus, impulse=impulse, other_foot_velocity=other,
-                  releases_other_foot=releases)  # fmt: skip
+    return Impact(
+        v_plus=v_plus, impulse=impulse, other_foot_velocity=other, releases_other_foot=releases
+    )
 
 
 def walking_impact(robot: Robot, q: np.ndarray, v_minus: np.ndarray) -> Impact:

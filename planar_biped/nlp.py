@@ -113,9 +113,12 @@ class NLP:
     def function(self, name: str, outputs: dict[str, ca.SX]) -> ca.Function:
         """A function (x, p) -> named outputs, for evaluating expressions at a solution."""
         return ca.Function(
-            name, [self.x, ca.vertcat(*self._params)], list(outputs.values()),
-            ["x", "p"], list(outputs.keys()),
-        )  # fmt: skip
+            name,
+            [self.x, ca.vertcat(*self._params)],
+            list(outputs.values()),
+            ["x", "p"],
+            list(outputs.keys()),
+        )
 
     def build(self, options: dict | None = None) -> None:
         opts = {
@@ -143,8 +146,9 @@ class NLP:
         p = np.array([params[n] for n in self._param_names], dtype=float)
         x0 = np.clip(guess, self._x_lo, self._x_hi)
         start = time.perf_counter()
-        result = self._solver(x0=x0, p=p, lbx=self._x_lo, ubx=self._x_hi, lbg=self._g_lo,
-                              ubg=self._g_hi)  # fmt: skip
+        result = self._solver(
+            x0=x0, p=p, lbx=self._x_lo, ubx=self._x_hi, lbg=self._g_lo, ubg=self._g_hi
+        )
         wall = time.perf_counter() - start
         stats = self._solver.stats()
         x = np.asarray(result["x"]).ravel()

@@ -25,8 +25,7 @@ DEFAULT_NODES = 30
 
 def check_inputs(speed: float, c_P: float, mu: float) -> None:
     """One-line BadInput for non-physical options."""
-    for name, value, allow_zero in (("speed", speed, False), ("c_P", c_P, True),
-                                    ("mu", mu, False)):  # fmt: skip
+    for name, value, allow_zero in (("speed", speed, False), ("c_P", c_P, True), ("mu", mu, False)):
         if not isinstance(value, int | float) or not math.isfinite(value):
             raise BadInput(f"{name} must be a finite number, got {value!r}")
         if value < 0 or (value == 0 and not allow_zero):

@@ -127,8 +127,9 @@ class RunningProblem:
         pitch_td = q_lo[2] + T_f * ca.dot(ca.DM(Qf.weights), rates)
         flight_rate, flight_mech = [], []
         for k, s in enumerate(Qf.nodes):
-            _, v, _, u, foot0, foot1 = fz.node(float(s), alpha_f, T_f, pitch_nodes[k], com_lo,
-                                               vcom_lo, L_com)  # fmt: skip
+            _, v, _, u, foot0, foot1 = fz.node(
+                float(s), alpha_f, T_f, pitch_nodes[k], com_lo, vcom_lo, L_com
+            )
             power = u * v[3:]
             flight_rate.append((c_P * u**2 + power) * T_f)  # [J] per unit s_f
             flight_mech.append(power * T_f)
@@ -136,8 +137,9 @@ class RunningProblem:
             nlp.constrain("feet above ground in flight", foot1[1])
         flight_rate = ca.horzcat(*flight_rate)
         nlp.constrain("flight slack >= electric power", sigma_f - flight_rate)
-        q_td, v_td, _, _, foot0_td, foot1_td = fz.node(1.0, alpha_f, T_f, pitch_td, com_lo,
-                                                        vcom_lo, L_com)  # fmt: skip
+        q_td, v_td, _, _, foot0_td, foot1_td = fz.node(
+            1.0, alpha_f, T_f, pitch_td, com_lo, vcom_lo, L_com
+        )
         nlp.constrain("foot 1 touches down at T_f", foot1_td[1], 0.0, 0.0)
         nlp.constrain("feet above ground in flight", foot0_td[1])
         v_plus, impulse, _ = fn.impact(q_td, v_td)
@@ -148,8 +150,9 @@ class RunningProblem:
         omega_b = v_rel[3:]
         omega_th = v_rel[2] + ca.dot(c_b, omega_b)  # theta_dot+
         nlp.constrain("theta_dot+ > 0", omega_th, 0.05)
-        nlp.constrain("theta+ continues the pitch", th_p - (pitch_td + ca.dot(c_b, alpha_0)),
-                      0.0, 0.0)  # fmt: skip
+        nlp.constrain(
+            "theta+ continues the pitch", th_p - (pitch_td + ca.dot(c_b, alpha_0)), 0.0, 0.0
+        )
         alpha_1 = alpha_0 + span / M * omega_b / omega_th
         for leg in robot.legs:
             nlp.constrain("knee not hyperextended", leg.knee_sign * alpha_1[leg.knee_index - 3])
@@ -160,13 +163,27 @@ class RunningProblem:
 
         integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
         stance = stance_terms(
-            nlp, zd, Q, integrals, L_plus**2, sigma, alpha=alpha, th_p=th_p, th_m=th_m,
-            c_P=c_P, mu=mu, clearance=self.swing_clearance, lift_off=True,
-        )  # fmt: skip
+            nlp,
+            zd,
+            Q,
+            integrals,
+            L_plus**2,
+            sigma,
+            alpha=alpha,
+            th_p=th_p,
+            th_m=th_m,
+            c_P=c_P,
+            mu=mu,
+            clearance=self.swing_clearance,
+            lift_off=True,
+        )
         scale = m * robot.segment_lengths()[0][0] ** 2  # [kg m^2]
-        nlp.constrain("periodic orbit (L-)^2 = (L+)^2 + 2 int kappa2/kappa1",
-                      (L_minus**2 - L_plus**2 - 2 * integrals.integral) / scale**2,
-                      0.0, 0.0)  # fmt: skip
+        nlp.constrain(
+            "periodic orbit (L-)^2 = (L+)^2 + 2 int kappa2/kappa1",
+            (L_minus**2 - L_plus**2 - 2 * integrals.integral) / scale**2,
+            0.0,
+            0.0,
+        )
         step_length = foot1_td[0]
         step_time = stance.duration + T_f
         nlp.constrain("step length > 0", step_length, 0.05)
@@ -224,13 +241,17 @@ class RunningProblem:
             return out
 
         ones = np.ones_like(s)
-        stance = joints(-phi + 2 * phi * s, knee_stance * ones,
-                        (phi + 0.05) - (2 * phi) * s, knee_back + 0.6 * np.sin(np.pi * s) ** 2
-                        - (knee_back - 0.5) * s)  # fmt: skip
+        stance = joints(
+            -phi + 2 * phi * s,
+            knee_stance * ones,
+            (phi + 0.05) - (2 * phi) * s,
+            knee_back + 0.6 * np.sin(np.pi * s) ** 2 - (knee_back - 0.5) * s,
+        )
         alpha = fit_bezier(stance, s, self.degree)
         lift_off = alpha[:, -1]
-        touchdown = joints(np.array([phi + 0.05]), np.array([knee_back]),
-                           np.array([-phi]), np.array([knee_stance]))[:, 0]  # fmt: skip
+        touchdown = joints(
+            np.array([phi + 0.05]), np.array([knee_back]), np.array([-phi]), np.array([knee_stance])
+        )[:, 0]
         alpha_f2 = lift_off + 2.0 / 3.0 * (touchdown - lift_off)
         values = {
             "alpha": alpha[:, 2:],
@@ -293,5 +314,6 @@ class RunningProblem:
         urdf_given: str | None = None,
     ) -> Gait:
         solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess)
-        return running_gait(self, orbit, solution, speed=speed, c_P=c_P, mu=mu,
-                            urdf_given=urdf_given)  # fmt: skip
+        return running_gait(
+            self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
+        )

@@ -139,8 +139,16 @@ class GaitSimulator:
     def _integrate(self, rhs, x0, events, t_max):
         for e in events:
             e.terminal = True
-        return solve_ivp(rhs, (0.0, t_max), x0, method="DOP853", rtol=1e-10, atol=1e-10,
-                         events=events, dense_output=True)  # fmt: skip
+        return solve_ivp(
+            rhs,
+            (0.0, t_max),
+            x0,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-10,
+            events=events,
+            dense_output=True,
+        )
 
     def _stance(self, q0, v0):
         robot, cons, gains = self.robot, self.constraints, self.gains
@@ -189,8 +197,9 @@ class GaitSimulator:
             return robot.foot_position(x[:7], 0)[1] + (1e-3 if t < 0.2 * cons.duration else 0.0)
 
         touchdown.direction = scuff.direction = -1
-        sol = self._integrate(rhs, np.concatenate([q0, v0]), [touchdown, scuff],
-                              5 * cons.duration + 0.2)  # fmt: skip
+        sol = self._integrate(
+            rhs, np.concatenate([q0, v0]), [touchdown, scuff], 5 * cons.duration + 0.2
+        )
         if sol.status != 1 or len(sol.t_events[0]) == 0:
             return None, "the flight phase did not end with a touchdown of the front foot"
         max_y = 0.0

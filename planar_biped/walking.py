@@ -113,9 +113,20 @@ class WalkingProblem:
         integral = integrals.integral
         L2_minus = 2 * integral / (1 - delta**2)  # the closed-form periodic orbit
         stance = stance_terms(
-            nlp, zd, Q, integrals, delta**2 * L2_minus, sigma, alpha=alpha, th_p=th_p,
-            th_m=th_m, c_P=c_P, mu=mu, clearance=self.swing_clearance, lift_off=False,
-        )  # fmt: skip
+            nlp,
+            zd,
+            Q,
+            integrals,
+            delta**2 * L2_minus,
+            sigma,
+            alpha=alpha,
+            th_p=th_p,
+            th_m=th_m,
+            c_P=c_P,
+            mu=mu,
+            clearance=self.swing_clearance,
+            lift_off=False,
+        )
         step_time = stance.duration
         step_length = foot1_m[0]
         nlp.constrain("orbit integral > 0", integral / (m * g))
@@ -178,8 +189,10 @@ class WalkingProblem:
         swing_angle = phi - 2 * phi * s
         swing_knee = knee + 0.9 * np.sin(np.pi * s) ** 2
         curves = np.zeros((4, s.size))
-        for leg_k, angle, knee_k in ((0, stance_angle, np.full_like(s, knee)),
-                                     (1, swing_angle, swing_knee)):  # fmt: skip
+        for leg_k, angle, knee_k in (
+            (0, stance_angle, np.full_like(s, knee)),
+            (1, swing_angle, swing_knee),
+        ):
             lg = self.robot.legs[leg_k]
             curves[lg.hip_index - 3] = lg.hip_sign * (angle - pitch - knee_k / 2)
             curves[lg.knee_index - 3] = lg.knee_sign * knee_k
@@ -221,5 +234,6 @@ class WalkingProblem:
     ) -> Gait:
         """Solve and sample: the gait with its metrics and honest ``converged`` flag."""
         solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess)
-        return walking_gait(self, orbit, solution, speed=speed, c_P=c_P, mu=mu,
-                            urdf_given=urdf_given)  # fmt: skip
+        return walking_gait(
+            self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
+        )

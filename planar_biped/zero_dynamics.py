@@ -101,20 +101,43 @@ class StanceZeroDynamics:
         names = ["s", "alpha", "theta_plus", "theta_minus"]
         unit = self._unit(*args)
         self.unit = ca.Function(
-            "stance_unit", args, list(unit), names,
-            ["q", "v_dir", "a_g", "a_v", "u_g", "u_v", "F_g", "F_v", "kappa1", "kappa2",
-             "swing_foot"],
-        )  # fmt: skip
+            "stance_unit",
+            args,
+            list(unit),
+            names,
+            [
+                "q",
+                "v_dir",
+                "a_g",
+                "a_v",
+                "u_g",
+                "u_v",
+                "F_g",
+                "F_v",
+                "kappa1",
+                "kappa2",
+                "swing_foot",
+            ],
+        )
         q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, k1, k2, foot1 = unit
         td2 = th_dot**2
         self.node = ca.Function(
             "stance_node",
             [*args, th_dot],
-            [q, v_dir * th_dot, a_g + td2 * a_v, u_g + td2 * u_v, F_g + td2 * F_v, k1, k2,
-             foot1, th_dot / k1],
+            [
+                q,
+                v_dir * th_dot,
+                a_g + td2 * a_v,
+                u_g + td2 * u_v,
+                F_g + td2 * F_v,
+                k1,
+                k2,
+                foot1,
+                th_dot / k1,
+            ],
             [*names, "theta_dot"],
             ["q", "v", "a", "u", "F", "kappa1", "kappa2", "swing_foot", "L"],
-        )  # fmt: skip
+        )
 
     def _unit(self, s, alpha, th_p, th_m):
         fn, c_b = self.functions, ca.DM(self.c_b)
@@ -199,10 +222,12 @@ class FlightZeroDynamics:
         u = M[3:, :] @ a + h[3:]
         foot0, foot1, _ = fn.kinematics(q)
         self.node = ca.Function(
-            "flight_node", [s, alpha, T, pitch, com0, vcom0, L_c], [q, v, a, u, foot0, foot1],
+            "flight_node",
+            [s, alpha, T, pitch, com0, vcom0, L_c],
+            [q, v, a, u, foot0, foot1],
             ["s_f", "alpha_f", "T_f", "pitch", "com0", "vcom0", "L_c"],
             ["q", "v", "a", "u", "foot0", "foot1"],
-        )  # fmt: skip
+        )
 
     def _pitch_rate(self, qb, qb_dot, L_c):
         q = ca.vertcat(0, 0, 0, qb)

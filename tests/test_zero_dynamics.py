@@ -338,6 +338,7 @@ def test_nlp_derivatives_match_central_differences(nlp_functions, point):
     p = np.array([2.0, gait.c_P, gait.mu])
     grad, jac = (np.asarray(ca.DM(o)) for o in exact(x0, p))
     grad = grad.ravel()
+    f0, g0 = (np.abs(np.asarray(o, dtype=float)).ravel() for o in values(x0, p))
     n = x0.size
     step = 1e-6
     grad_fd = np.zeros(n)
@@ -349,14 +350,17 @@ def test_nlp_derivatives_match_central_differences(nlp_functions, point):
         f_minus, g_minus = values(x0 - e, p)
         grad_fd[i] = (float(f_plus) - float(f_minus)) / (2 * step)
         jac_fd[:, i] = (np.asarray(g_plus) - np.asarray(g_minus)).ravel() / (2 * step)
-    # Central differences: truncation step^2 f'''/6 ~ 1e-12 relative; rounding ~ eps * |terms|
-    # / step = 2e-10 times the size of the terms cancelling inside a row, which is bounded by
-    # the row's largest sensitivity: allow 1e-5 relative + 1e-9 of the row's largest entry
-    # + 1e-8 absolute (entries that are exactly 0 read as ~1e-9 noise).
-    row_scale = np.abs(jac).max(axis=1, keepdims=True)
-    tolerance = 1e-5 * np.abs(jac) + 1e-9 * row_scale + 1e-8
-    worst = np.unravel_index(np.argmax(np.abs(jac_fd - jac) - tolerance), jac.shape)
-    assert np.all(np.abs(jac_fd - jac) <= tolerance), (worst, jac[worst], jac_fd[worst])
-    np.testing.assert_allclose(grad, grad_fd, rtol=1e-5, atol=1e-9 * np.abs(grad).max() + 1e-8)
-    significant = np.abs(jac) > 1e-6 * row_scale
-    assert significant.sum() > 1000  # the check is not vacuous (~6000 structural entries)
+    # Central differences: truncation step^2 g'''/6 ~ 1e-12 relative. Rounding is k eps S / step
+    # with S the size of the terms inside a row (bounded by |g_i| and the row's largest
+    # sensitivity) and k the error growth over a few hundred operations (measured up to ~50):
+    # eps / step = 2.2e-10, so the noise floor is 1e-7 S. Entries above it must agree to 1e-5.
+    row_scale = np.abs(jac).max(axis=1)
+    noise = 1e-7 * (g0 + row_scale + 1.0)[:, None]
+    tolerance = 1e-5 * np.abs(jac) + noise
+    error = np.abs(jac_fd - jac)
+    worst = np.unravel_index(np.argmax(error / tolerance), jac.shape)
+    assert np.all(error <= tolerance), (worst, jac[worst], jac_fd[worst])
+    noise_f = 1e-7 * (float(f0[0]) + np.abs(grad).max() + 1.0)
+    np.testing.assert_allclose(grad, grad_fd, rtol=1e-5, atol=noise_f)
+    significant = np.abs(jac) > 100 * noise  # entries where the relative 1e-5 test binds
+    assert significant.sum() > 1000  # the check is not vacuous (~6500 such entries)

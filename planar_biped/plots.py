@@ -1,0 +1,147 @@
+"""Figures of the study (matplotlib, no pyplot state): the paper's Figs. 3 and 4.
+
+Every function returns a ``matplotlib.figure.Figure`` (shown inline in Jupyter) and
+:func:`sweep_figures` writes them as PNG into a sweep's folder. Axes carry units.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from matplotlib.figure import Figure
+
+from planar_biped.gait import Gait
+from planar_biped.impact import running_touchdown, walking_impact
+from planar_biped.robot import Robot
+
+COLORS = {"walking": "tab:blue", "running": "tab:red"}
+
+
+def _series(points, key: str):
+    ok = [(p.speed, p.metrics[key]) for p in points if p.converged and key in p.metrics]
+    bad = [p.speed for p in points if not p.converged]
+    return ok, bad
+
+
+def cot_figure(points: dict, transition: dict | None) -> Figure:
+    """Fig. 3a: cost of transport against speed for both gaits, the transition marked."""
+    fig = Figure(figsize=(6.0, 4.0), constrained_layout=True)
+    ax = fig.add_subplot()
+    for gait, pts in points.items():
+        ok, bad = _series(pts, "cot")
+        if ok:
+            v, c = zip(*ok, strict=True)
+            ax.plot(v, c, "o-", color=COLORS.get(gait), label=gait)
+        for speed in bad:
+            ax.axvline(speed, color=COLORS.get(gait), alpha=0.15, lw=4)
+    if transition:
+        ax.axvline(transition["speed"], color="k", ls="--", lw=1)
+        ax.annotate(
+            f"transition {transition['speed']:.2f} m/s",
+            (transition["speed"], transition["cot"]),
+            xytext=(8, 12),
+            textcoords="offset points",
+        )
+    ax.set_xlabel("average speed [m/s]")
+    ax.set_ylabel("cost of transport cot [-]")
+    ax.set_title("Optimal gaits (failed speeds shaded)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def parts_figure(points: list, gait: str) -> Figure:
+    """Fig. 4a/4b: cot, w_stat and w_imp against speed for one gait."""
+    fig = Figure(figsize=(6.0, 4.0), constrained_layout=True)
+    ax = fig.add_subplot()
+    for key, style in (("cot", "o-"), ("w_stat", "s--"), ("w_imp", "^:")):
+        ok, _ = _series(points, key)
+        if ok:
+            v, c = zip(*ok, strict=True)
+            ax.plot(v, c, style, label=key)
+    ax.set_xlabel("average speed [m/s]")
+    ax.set_ylabel("specific energy [-]")
+    ax.set_title(f"{gait}: cost of transport and its parts")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def _skeleton(robot: Robot, q: np.ndarray) -> list[np.ndarray]:
+    """Polylines (x, z) of trunk and legs at configuration q."""
+    model, data = robot.model, robot.data
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    pitch = model.getJointId("base_pitch")
+    hip = data.oMi[pitch]
+    lever = model.inertias[pitch].lever
+    top = hip.act(2.0 * lever)
+    lines = [np.array([hip.translation[[0, 2]], top[[0, 2]]])]
+    for leg in robot.legs:
+        pts = [
+            data.oMi[model.getJointId(leg.hip)].translation,
+            data.oMi[model.getJointId(leg.knee)].translation,
+            data.oMf[leg.foot_frame_id].translation,
+        ]
+        lines.append(np.array([p[[0, 2]] for p in pts]))
+    return lines
+
+
+def impact_figure(gaits: dict[str, Gait], robot: Robot) -> Figure:
+    """Fig. 3b/3c: configurations at touchdown with the impact force (impulse) vector."""
+    fig = Figure(figsize=(8.0, 4.0), constrained_layout=True)
+    for k, name in enumerate(("walking", "running")):
+        ax = fig.add_subplot(1, 2, k + 1)
+        ax.set_title(f"{name} at touchdown")
+        gait = gaits.get(name)
+        if gait is None:
+            ax.text(0.5, 0.5, "no converged gait", ha="center", transform=ax.transAxes)
+            ax.set_axis_off()
+            continue
+        q, v = gait.trajectory.q[-1], gait.trajectory.v[-1]
+        hit = (walking_impact if name == "walking" else running_touchdown)(robot, q, v)
+        for line, color in zip(_skeleton(robot, q), ("0.4", "tab:red", "tab:blue"), strict=True):
+            ax.plot(line[:, 0], line[:, 1], "o-", color=color, lw=3)
+        foot = robot.foot_position(q, 1)
+        scale = 0.3 / max(np.linalg.norm(hit.impulse), 1e-9)
+        ax.annotate(
+            "",
+            xy=foot + scale * hit.impulse,
+            xytext=foot,
+            arrowprops={"arrowstyle": "->", "color": "green", "lw": 2},
+        )
+        ax.text(
+            *(foot + scale * hit.impulse),
+            f" |δF| {np.linalg.norm(hit.impulse):.1f} N s",
+            color="green",
+        )
+        ax.axhline(0.0, color="k", lw=1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+    return fig
+
+
+def sweep_figures(out: Path, points: dict, gaits: dict, transition, robot: Robot) -> list[Path]:
+    """Write the figures of a sweep as PNG files; returns their paths."""
+    from planar_biped.files import atomic_write_bytes
+
+    figures = {"fig3a_cot_vs_speed.png": cot_figure(points, transition)}
+    for gait, label in (("walking", "fig4a"), ("running", "fig4b")):
+        if gait in points:
+            figures[f"{label}_{gait}_parts.png"] = parts_figure(points[gait], gait)
+    speeds = sorted({v for (_, v) in gaits})
+    if speeds:
+        speed = min(speeds, key=lambda v: abs(v - 2.0))
+        at = {g: gaits[(g, speed)] for g in ("walking", "running") if (g, speed) in gaits}
+        figures["fig3bc_impact.png"] = impact_figure(at, robot)
+    paths = []
+    for name, fig in figures.items():
+        import io
+
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=120)
+        paths.append(atomic_write_bytes(out / name, buffer.getvalue()))
+    return paths
