@@ -177,17 +177,29 @@ class WalkingProblem:
         values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
         return self.nlp.pack(values)
 
-    def guess(self, speed: float) -> np.ndarray:
-        """A simple symmetric gait as the initial point: straight-ish legs, swing knee bent."""
+    def guess(
+        self,
+        speed: float,
+        *,
+        step: float | None = None,
+        pitch: float = 0.12,
+        knee: float = 0.15,
+        swing_knee: float = 0.9,
+    ) -> np.ndarray:
+        """A simple symmetric gait as the initial point: straight-ish legs, swing knee bent.
+
+        ``step`` [m] (default from the speed and leg length), trunk ``pitch`` [rad], stance
+        ``knee`` flexion [rad] and the extra ``swing_knee`` flexion at mid-swing [rad].
+        """
         thigh, shank = self.robot.segment_lengths()[0]
         leg = thigh + shank
-        step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8)) * leg / 0.954
+        if step is None:
+            step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8)) * leg / 0.954
         phi = np.arcsin(min(0.45 * step / leg, 0.9))
-        pitch, knee = 0.12, 0.15
         s = np.linspace(0, 1, 60)
         stance_angle = -phi + 2 * phi * s
         swing_angle = phi - 2 * phi * s
-        swing_knee = knee + 0.9 * np.sin(np.pi * s) ** 2
+        swing_knee = knee + swing_knee * np.sin(np.pi * s) ** 2
         curves = np.zeros((4, s.size))
         for leg_k, angle, knee_k in (
             (0, stance_angle, np.full_like(s, knee)),
