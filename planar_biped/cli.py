@@ -138,6 +138,26 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    from planar_biped.calibrate import calibrate
+
+    result = calibrate(
+        robot=args.robot,
+        quantity=args.quantity,
+        target=args.target,
+        speed=args.speed,
+        progress=lambda line: print(line, file=sys.stderr),
+    )
+    print(result.message)
+    if result.c_P is None:
+        return 1
+    print(
+        f"c_P = {result.c_P:.6g} W/(N m)^2 ({args.quantity} {result.achieved:.5f} for "
+        f"walking at {args.speed} m/s)"
+    )
+    return 0
+
+
 def _wait_until_interrupted() -> None:
     """Block until Ctrl-C (KeyboardInterrupt); the live viewer serves in the meantime."""
     import time
@@ -225,6 +245,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="run on an existing Dask cluster (e.g. tcp://host:8786)",
     )
     p.set_defaults(run=_sweep)
+
+    p = sub.add_parser("calibrate", help="the c_P at which walking at 2 m/s matches Table 1")
+    p.add_argument(
+        "--quantity",
+        default="cot",
+        choices=["cot", "w_stat"],
+        help="Table 1 quantity to match (default cot = 0.1421)",
+    )
+    p.add_argument("--target", type=float, default=None, help="target value (default: paper)")
+    p.add_argument("--speed", type=float, default=2.0, help="walking speed [m/s] (default 2)")
+    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
     p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")

@@ -8,12 +8,25 @@ URDF's root link frame, built as PX, PZ and RY joints followed by the URDF tree 
 Pinocchio's depth-first order of the tree.
 
 The legs, their hip and knee joints and their point feet are found from the tree: two chains
-root -> hip -> knee -> foot frame, every joint revolute about +-y.
+root -> hip -> knee -> foot frame, every joint revolute about +-y (either sign, per joint), in
+any naming. The root link frame may sit anywhere on the trunk; fixed joints (a massless
+``base_link`` above the trunk, sensor or marker links anywhere) are merged by Pinocchio. The
+foot of a leg is a frame (a massless link on a fixed joint) on the shank, found by the rules of
+:func:`_find_foot`. Where the tree is ambiguous, a small JSON mapping names the parts::
+
+    {"legs": [{"hip": "L_HipPitch", "knee": "L_Knee", "foot": "L_sole"},
+              {"hip": "R_HipPitch", "knee": "R_Knee", "foot": "R_sole"}]}
+
+(every key optional; the list order is the legs' order, leg 0 first). It is read from
+``Robot(urdf, mapping=...)``, else from a mapping registered for that URDF with
+:func:`register_mapping` (the command line's ``--map FILE``), else from ``<urdf stem>.map.json``
+beside the URDF.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -28,6 +41,9 @@ from planar_biped.errors import RobotModelError
 PLANAR_ROWS = [0, 2]  # x and z rows of a 3D linear quantity
 BASE_COORDINATES = ("x", "z", "pitch")
 FOOT_WORDS = ("foot", "sole", "toe", "ankle", "contact")
+MAPPING_SUFFIX = ".map.json"  # <urdf stem>.map.json beside the URDF
+MAPPING_KEYS = ("hip", "knee", "foot")
+MAPPINGS_ENV = "PLANAR_BIPED_ROBOT_MAPS"  # JSON {urdf path: mapping file}, inherited by workers
 
 
 @dataclass(frozen=True)
@@ -47,6 +63,7 @@ class Leg:
     foot_frame_id: int
     hip_sign: float
     knee_sign: float
+    foot_rule: str = ""  # how the foot was found (for ``check-robot``)
 
 
 def shipped_urdf_dir() -> Path:
@@ -122,37 +139,184 @@ def _free_model(body: pin.Model) -> pin.Model:
     return pin.appendModel(base, body, frame, pin.SE3.Identity())
 
 
-def _find_foot(model: pin.Model, knee: int, name: str) -> int:
-    """The foot frame of a shank: a leaf frame on the knee's body, named like a foot if several."""
+# ---- the name mapping ------------------------------------------------------------------
+
+
+def mapping_path_for(urdf: str | os.PathLike) -> Path:
+    """The default mapping file of a URDF: ``<urdf stem>.map.json`` beside it."""
+    path = Path(urdf)
+    return path.with_name(path.stem + MAPPING_SUFFIX)
+
+
+def _registered_mappings() -> dict[str, str]:
+    """The mappings registered by :func:`register_mapping` ({URDF path: mapping file})."""
+    text = os.environ.get(MAPPINGS_ENV, "")
+    try:
+        table = json.loads(text) if text else {}
+    except ValueError:
+        return {}
+    return {str(k): str(v) for k, v in table.items()} if isinstance(table, dict) else {}
+
+
+def register_mapping(urdf: str | os.PathLike, mapping: str | os.PathLike) -> Path:
+    """Use the mapping file ``mapping`` for every later ``Robot(urdf)`` without one.
+
+    The registration lives in the environment variable ``PLANAR_BIPED_ROBOT_MAPS`` so that
+    worker processes (a parallel sweep) inherit it. The mapping is validated now.
+
+    Returns:
+        The resolved URDF path the mapping applies to.
+
+    Raises:
+        RobotModelError: If the URDF or the mapping file is missing or malformed.
+    """
+    path = resolve_urdf(urdf).resolve()
+    file = Path(mapping)
+    read_mapping(file)
+    table = _registered_mappings()
+    table[str(path)] = str(file.resolve())
+    os.environ[MAPPINGS_ENV] = json.dumps(table)
+    return path
+
+
+def read_mapping(source: str | os.PathLike | dict) -> tuple[list[dict[str, str]], str]:
+    """The legs of a mapping (a JSON file or a dict) and a label naming it in messages.
+
+    The mapping is ``{"legs": [{"hip": ..., "knee": ..., "foot": ...}, {...}]}``: two entries,
+    leg 0 first, each naming any of the hip joint, the knee joint and the foot (a link or
+    frame on the shank). A top-level ``"comment"`` is allowed.
+
+    Raises:
+        RobotModelError: One line naming the file and what is wrong.
+    """
+    if isinstance(source, dict):
+        doc, label = source, "mapping"
+    else:
+        path = Path(source)
+        label = f"mapping {path}"
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise RobotModelError(f"{label} not found") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RobotModelError(f"cannot read {label}: {exc}") from None
+        except ValueError as exc:
+            raise RobotModelError(f"{label} is not valid JSON: {exc}") from None
+    expected = '{"legs": [{"hip": ..., "knee": ..., "foot": ...}, {...}]}'
+    if not isinstance(doc, dict) or not isinstance(doc.get("legs"), list):
+        raise RobotModelError(f"{label}: expected {expected}")
+    extra = sorted(set(doc) - {"legs", "comment"})
+    if extra:
+        raise RobotModelError(f"{label}: unknown keys {extra}; expected {expected}")
+    legs = doc["legs"]
+    if len(legs) != 2:
+        raise RobotModelError(f"{label}: {len(legs)} legs listed, expected 2")
+    out = []
+    for k, entry in enumerate(legs):
+        if not isinstance(entry, dict) or not entry:
+            raise RobotModelError(f"{label}: leg {k} must name a hip, knee or foot")
+        unknown = sorted(set(entry) - set(MAPPING_KEYS))
+        if unknown:
+            raise RobotModelError(
+                f"{label}: leg {k} has unknown keys {unknown} (allowed: hip, knee, foot)"
+            )
+        if not all(isinstance(v, str) and v for v in entry.values()):
+            raise RobotModelError(f"{label}: leg {k}: names must be non-empty strings")
+        out.append(dict(entry))
+    return out, label
+
+
+# ---- legs and feet from the tree -------------------------------------------------------
+
+
+def _distance_from_joint(model: pin.Model, frame: int) -> float:
+    """Distance [m] of a frame from the origin of the joint it moves with."""
+    return float(np.linalg.norm(model.frames[frame].placement.translation))
+
+
+def _find_foot(
+    model: pin.Model, knee: int, name: str, wanted: str | None = None
+) -> tuple[int, str]:
+    """The foot frame of a shank and the rule that found it.
+
+    Rules, in order: (1) the frame the mapping names (a link or frame moving with the knee);
+    (2) the only leaf frame on the shank (a frame moving with the knee that no other frame
+    hangs from, not at the knee itself: a massless link on a fixed joint at the sole); (3) of
+    several leaves, the only one named like a foot (foot, sole, toe, ankle, contact);
+    (4) of several (named) leaves, the one farthest from the knee. Equally far: ambiguous.
+    """
     frames = list(model.frames)
+    if wanted is not None:
+        ids = [i for i, f in enumerate(frames) if f.name == wanted]
+        if not ids:
+            raise RobotModelError(
+                f"the mapping's foot {wanted!r} is not a link or frame of the URDF"
+            )
+        on_shank = [i for i in ids if frames[i].parentJoint == knee]
+        if not on_shank:
+            other = model.names[frames[ids[0]].parentJoint]
+            raise RobotModelError(
+                f"the mapping's foot {wanted!r} is not on the shank of knee {name!r} "
+                f"(it moves with joint {other!r})"
+            )
+        bodies = [i for i in on_shank if frames[i].type == pin.FrameType.BODY]
+        foot = (bodies or on_shank)[0]
+        if _distance_from_joint(model, foot) < 1e-9:
+            raise RobotModelError(
+                f"the mapping's foot {wanted!r} is at knee {name!r}: a point foot is at the sole"
+            )
+        return foot, "named by the mapping"
     is_parent = {f.parentFrame for f in frames}
     leaves = [
         i
         for i, f in enumerate(frames)
-        if f.parentJoint == knee and i not in is_parent and f.type != pin.FrameType.JOINT
+        if f.parentJoint == knee
+        and i not in is_parent
+        and f.type != pin.FrameType.JOINT
+        and _distance_from_joint(model, i) > 1e-9
     ]
-    named = [i for i in leaves if any(w in frames[i].name.lower() for w in FOOT_WORDS)]
-    candidates = named or leaves
-    if not candidates:
+    if not leaves:
         raise RobotModelError(
-            f"no foot frame below knee {name!r}: add a fixed joint to a massless link at the sole"
+            f"no foot frame below knee {name!r}: add a fixed joint to a massless link at the "
+            "sole (or name the foot in a mapping)"
         )
-    if len(candidates) > 1:
-        # several leaf frames: the point farthest from the knee is the sole
-        dist = np.array([np.linalg.norm(frames[i].placement.translation) for i in candidates])
-        if np.sum(np.isclose(dist, dist.max())) > 1:
-            names = ", ".join(frames[i].name for i in candidates)
-            raise RobotModelError(
-                f"ambiguous foot frames below knee {name!r}: {names}; name one of them *_foot"
-            )
-        candidates = [candidates[int(np.argmax(dist))]]
-    return candidates[0]
+    if len(leaves) == 1:
+        return leaves[0], "the only leaf frame on the shank"
+    named = [i for i in leaves if any(w in frames[i].name.lower() for w in FOOT_WORDS)]
+    if len(named) == 1:
+        return named[0], f"the only one of {len(leaves)} leaf frames on the shank named like a foot"
+    pool = named or leaves
+    dist = np.array([_distance_from_joint(model, i) for i in pool])
+    if np.sum(np.isclose(dist, dist.max(), rtol=0.0, atol=1e-9)) > 1:
+        names = ", ".join(frames[i].name for i in pool)
+        raise RobotModelError(
+            f"ambiguous foot frames below knee {name!r}: {names} (equally far from the knee); "
+            "name the foot in a mapping <urdf stem>.map.json: "
+            '{"legs": [{"hip": ..., "knee": ..., "foot": ...}, {...}]}'
+        )
+    kind = f"{len(pool)} leaf frames named like a foot" if named else f"{len(pool)} leaf frames"
+    return pool[int(np.argmax(dist))], f"the farthest from the knee of {kind} on the shank"
 
 
-def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
-    """Two chains root -> hip -> knee -> foot, every joint revolute about +-y."""
-    pitch = model.getJointId("base_pitch")
-    joints = list(range(pitch + 1, model.njoints))
+_JOINT_HINTS = {
+    "FreeFlyer": " (a 'floating' joint: remove it, the package adds the planar base x, z, pitch)",
+    "Planar": " (a 'planar' joint: remove it, the package adds the planar base x, z, pitch)",
+    "Spherical": " (a ball joint)",
+}
+
+
+def _world_axis(model: pin.Model, j: int, axis: np.ndarray) -> np.ndarray:
+    """The rotation axis of joint j at q = 0 in the root link frame."""
+    rotation = np.eye(3)
+    k = j
+    while k > 0:
+        rotation = model.jointPlacements[k].rotation @ rotation
+        k = model.parents[k]
+    return rotation @ axis
+
+
+def _check_joints(model: pin.Model, joints: list[int]) -> dict[int, float]:
+    """The +-1 axis sign of each joint; RobotModelError for a joint that is not about +-y."""
     signs: dict[int, float] = {}
     for j in joints:
         jm = model.joints[j]
@@ -161,22 +325,81 @@ def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
             kind = jm.shortname().replace("JointModel", "")
             continuous = "Unbounded" in kind or kind in ("RUBX", "RUBY", "RUBZ")
             hint = " (a 'continuous' joint: make it 'revolute' with limits)" if continuous else ""
+            hint = hint or _JOINT_HINTS.get(kind, "")
             raise RobotModelError(
                 f"joint {model.names[j]!r} is {kind}{hint}; a planar biped needs 4 revolute "
                 "joints about +-y"
             )
-        rotation = np.eye(3)
-        k = j
-        while k > 0:
-            rotation = model.jointPlacements[k].rotation @ rotation
-            k = model.parents[k]
-        world_axis = rotation @ axis
+        world_axis = _world_axis(model, j, axis)
         if not np.allclose(np.abs(world_axis), [0.0, 1.0, 0.0], atol=1e-9):
             raise RobotModelError(
                 f"joint {model.names[j]!r} rotates about {np.round(world_axis, 3).tolist()} "
                 "in the world, not about +-y: the robot is not planar in x-z"
             )
         signs[j] = float(np.sign(world_axis[1]))
+    return signs
+
+
+def _mapped_chains(
+    model: pin.Model,
+    chains: list[tuple[int, int]],
+    mapping: list[dict[str, str]],
+    label: str,
+) -> list[tuple[int, int, str | None]]:
+    """The (hip, knee, foot name) of each leg in the mapping's order."""
+    frames = list(model.frames)
+    hip_names = ", ".join(model.names[h] for h, _ in chains)
+    out: list[tuple[int, int, str | None]] = []
+    for k, entry in enumerate(mapping):
+        picks = set(range(len(chains)))
+        if "hip" in entry:
+            picks &= {i for i, (h, _) in enumerate(chains) if model.names[h] == entry["hip"]}
+            if not picks:
+                raise RobotModelError(
+                    f"{label}: leg {k} hip {entry['hip']!r} is not a hip joint of the URDF "
+                    f"(hips found: {hip_names})"
+                )
+        if "knee" in entry:
+            knees = {i for i, (_, kn) in enumerate(chains) if model.names[kn] == entry["knee"]}
+            if not knees & picks:
+                raise RobotModelError(
+                    f"{label}: leg {k} knee {entry['knee']!r} is not the knee of "
+                    f"{'hip ' + repr(entry['hip']) if 'hip' in entry else 'a leg'} (knees "
+                    f"found: {', '.join(model.names[kn] for _, kn in chains)})"
+                )
+            picks &= knees
+        if "foot" in entry and picks == set(range(len(chains))):
+            on = {
+                i
+                for i, (_, kn) in enumerate(chains)
+                for f in frames
+                if f.name == entry["foot"] and f.parentJoint == kn
+            }
+            if not on:
+                raise RobotModelError(
+                    f"{label}: leg {k} foot {entry['foot']!r} is not a link or frame on a shank"
+                )
+            picks &= on
+        (index,) = sorted(picks)[:1] or (None,)
+        if index is None or any(index == i for i, _ in enumerate(out) if out[i][0] == chains[index][0]):
+            raise RobotModelError(f"{label}: leg {k} does not name a leg of its own")
+        hip, knee = chains[index]
+        out.append((hip, knee, entry.get("foot")))
+    if out[0][0] == out[1][0]:
+        raise RobotModelError(f"{label}: both entries name the same leg")
+    return out
+
+
+def _find_legs(
+    model: pin.Model,
+    urdf: Path,
+    mapping: list[dict[str, str]] | None = None,
+    label: str = "mapping",
+) -> tuple[Leg, Leg]:
+    """Two chains root -> hip -> knee -> foot, every joint revolute about +-y."""
+    pitch = model.getJointId("base_pitch")
+    joints = list(range(pitch + 1, model.njoints))
+    signs = _check_joints(model, joints)
     if len(joints) != 4:
         raise RobotModelError(
             f"{urdf.name} has {len(joints)} moving joints "
@@ -189,7 +412,7 @@ def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
             f"{urdf.name}: {len(hips)} joints hang from the root link "
             f"({', '.join(model.names[j] for j in hips) or 'none'}); expected two hips"
         )
-    legs = []
+    chains = []
     for hip in hips:
         knees = [j for j in joints if model.parents[j] == hip]
         if len(knees) != 1 or any(model.parents[j] == knees[0] for j in joints):
@@ -197,8 +420,14 @@ def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
                 f"leg at hip {model.names[hip]!r} is not a chain hip -> knee -> foot "
                 "of two revolute joints"
             )
-        knee = knees[0]
-        foot = _find_foot(model, knee, model.names[knee])
+        chains.append((hip, knees[0]))
+    if mapping is None:
+        picked: list[tuple[int, int, str | None]] = [(h, k, None) for h, k in chains]
+    else:
+        picked = _mapped_chains(model, chains, mapping, label)
+    legs = []
+    for hip, knee, wanted in picked:
+        foot, rule = _find_foot(model, knee, model.names[knee], wanted)
         legs.append(
             Leg(
                 hip=model.names[hip],
@@ -209,6 +438,7 @@ def _find_legs(model: pin.Model, urdf: Path) -> tuple[Leg, Leg]:
                 foot_frame_id=foot,
                 hip_sign=signs[hip],
                 knee_sign=signs[knee],
+                foot_rule=rule,
             )
         )
     return legs[0], legs[1]

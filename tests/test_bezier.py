@@ -8,7 +8,7 @@ exact recovery of polynomials of degree <= M. The CasADi path must give the NumP
 
 from __future__ import annotations
 
-from math import comb
+from math import comb, perm
 
 import casadi as ca
 import numpy as np
@@ -42,20 +42,31 @@ def test_value_matches_the_bernstein_definition(degree):
     np.testing.assert_allclose(h, expected, rtol=0, atol=1e-12)  # rounding of ~10 terms
 
 
+def derivative_bound(degree: int, order: int, alpha_max: float = 1.5) -> float:
+    """A bound of |d^k h / ds^k| on [0, 1]: M!/(M-k)! times the k-th control-point differences
+    (each <= 2^k max|alpha|), the Bernstein basis being a partition of unity."""
+    return perm(degree, order) * 2**order * alpha_max if order <= degree else 0.0
+
+
 @pytest.mark.parametrize("degree", DEGREES)
 def test_derivatives_match_central_differences(degree):
     """dh/ds and d2h/ds2 equal central finite differences of h and dh/ds."""
     alpha = control_points(degree, seed=degree)
     s = np.random.default_rng(200 + degree).uniform(0.0, 1.0, size=25)
     step = 1e-5
-    h, dh, ddh = bezier(alpha, s)
+    _, dh, ddh = bezier(alpha, s)
     h_plus, dh_plus, _ = bezier(alpha, s + step)
     h_minus, dh_minus, _ = bezier(alpha, s - step)
-    # central differences: truncation step^2 |h'''| / 6 <= 1e-10 * 8^3 * 3 ~ 1e-7 relative,
-    # rounding 1e-16 |h| / step ~ 1e-11; derivatives are O(M^2 * 3) ~ 200, so atol 1e-6 * scale
-    scale = np.abs(ddh).max() + 1.0
-    np.testing.assert_allclose(dh, (h_plus - h_minus) / (2 * step), rtol=0, atol=1e-6 * scale)
-    np.testing.assert_allclose(ddh, (dh_plus - dh_minus) / (2 * step), rtol=0, atol=1e-6 * scale)
+    eps = np.finfo(float).eps
+    for order, exact, fd in (
+        (1, dh, (h_plus - h_minus) / (2 * step)),
+        (2, ddh, (dh_plus - dh_minus) / (2 * step)),
+    ):
+        # central difference of f = the (order - 1)-th derivative: truncation step^2 |f'''| / 6,
+        # rounding ~ eps |f| / step (10x margin for the Bernstein sums' own rounding)
+        truncation = step**2 / 6 * derivative_bound(degree, order + 2)
+        rounding = 10 * eps * derivative_bound(degree, order - 1) / step
+        np.testing.assert_allclose(exact, fd, rtol=0, atol=truncation + rounding)
 
 
 @pytest.mark.parametrize("degree", DEGREES)
@@ -74,7 +85,7 @@ def test_casadi_path_gives_the_numpy_numbers(degree):
 
 @pytest.mark.parametrize("degree", DEGREES)
 def test_endpoint_values_and_slopes(degree):
-    """h(0) = alpha_0, h(1) = alpha_M, h'(0) = M (alpha_1 - alpha_0), h'(1) = M (alpha_M - alpha_M-1)."""
+    """h(0) = alpha_0, h(1) = alpha_M, h'(0) = M (alpha_1 - alpha_0), h'(1) likewise."""
     alpha = control_points(degree, seed=degree)
     h0, dh0, _ = bezier(alpha, 0.0)
     h1, dh1, _ = bezier(alpha, 1.0)

@@ -7,8 +7,6 @@ exists (DESIGN.md, the command line). ``main(argv)`` is called in-process.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from gait_cache import optimal_gait
 
@@ -33,7 +31,9 @@ def test_optimize_writes_a_converged_gait_file(tmp_path, capsys):
     assert gait.gait == "walking"
     assert gait.speed == 2.0
     # same problem, same default guess as the session's optimum: deterministic IPOPT
-    assert gait.metrics["cot"] == pytest.approx(optimal_gait("walking", 2.0).metrics["cot"], rel=1e-6)
+    assert gait.metrics["cot"] == pytest.approx(
+        optimal_gait("walking", 2.0).metrics["cot"], rel=1e-6
+    )
     assert "cot" in out
     assert "Traceback" not in err
     assert [p.name for p in tmp_path.iterdir()] == ["walking.json"]  # no temporary left over
@@ -86,7 +86,9 @@ def test_bad_input_exits_2_with_a_message_and_no_file(tmp_path, capsys, case):
 def test_bad_input_message_is_exactly_one_line(tmp_path, capsys, case):
     """Bad input writes exactly one line to stderr (DESIGN.md: a one-line message)."""
     options, _ = BAD_INPUTS[case]
-    status, _, err = run(["optimize", "walking", *options, "--out", str(tmp_path / "o.json")], capsys)
+    status, _, err = run(
+        ["optimize", "walking", *options, "--out", str(tmp_path / "o.json")], capsys
+    )
     assert status == 2
     assert len(err.strip().splitlines()) == 1, err
 

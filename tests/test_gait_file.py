@@ -176,8 +176,15 @@ def _missing_trajectory_key(doc):
 
 @pytest.mark.parametrize(
     "change",
-    [_nan_in_q, _nan_in_u, _q_six_columns, _u_one_sample_short, _grf_flat, _ragged_v,
-     _missing_trajectory_key],  # fmt: skip
+    [
+        _nan_in_q,
+        _nan_in_u,
+        _q_six_columns,
+        _u_one_sample_short,
+        _grf_flat,
+        _ragged_v,
+        _missing_trajectory_key,
+    ],
     ids=lambda f: f.__name__.strip("_"),
 )
 def test_bad_trajectory_is_rejected(saved, change):

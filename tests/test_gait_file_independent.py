@@ -136,7 +136,7 @@ def check_gait_file(path: Path) -> list[str]:
     mass = pin.computeTotalMass(model)
     g = -model.gravity.linear[2]
     coordinates = list(tr["coordinates"])
-    names = ["x", "z", "pitch"] + list(model.names)[4:]  # joints 1..3 are base_x, _z, _pitch
+    names = ["x", "z", "pitch", *list(model.names)[4:]]  # joints 1..3 are base_x, _z, _pitch
     if coordinates != names or [j.idx_q for j in model.joints[1:]] != list(range(model.nq)):
         return [*problems, f"coordinates {coordinates} do not match the model's {names}"]
     if abs(mass - robot["mass"]) > 1e-9 * mass:
@@ -187,14 +187,17 @@ def check_gait_file(path: Path) -> list[str]:
     F_x, F_z = grf[stance, 0], grf[stance, 1]
     if np.any(F_z < -slack) or np.any(np.abs(F_x) > doc["mu"] * F_z + slack):
         problems.append("grf leaves the friction cone (F_z >= 0, |F_x| <= mu F_z)")
-    if np.abs(stance_pos[stance, 1]).max() > CONTACT_POSITION_TOLERANCE or np.ptp(
-        stance_pos[stance, 0]
-    ) > CONTACT_POSITION_TOLERANCE:
+    if (
+        np.abs(stance_pos[stance, 1]).max() > CONTACT_POSITION_TOLERANCE
+        or np.ptp(stance_pos[stance, 0]) > CONTACT_POSITION_TOLERANCE
+    ):
         problems.append("the stance foot is not fixed on the ground (z = 0)")
     if np.abs(stance_vel[stance]).max() > CONTACT_VELOCITY_TOLERANCE:
         problems.append("the stance foot moves")
     if np.any(swing_pos[1:-1, 1] <= 0.0):
-        problems.append(f"the swing foot touches the ground before the end ({swing_pos[:, 1].min()})")
+        problems.append(
+            f"the swing foot touches the ground before the end ({swing_pos[:, 1].min()})"
+        )
     if abs(swing_pos[-1, 1]) > CONTACT_POSITION_TOLERANCE:
         problems.append(f"the swing foot is not on the ground at touchdown ({swing_pos[-1, 1]})")
 
@@ -257,7 +260,9 @@ def check_gait_file(path: Path) -> list[str]:
 
     # (f) the speed is step length / step duration
     if abs(doc["speed"] - step_length / t[-1]) > SPEED_TOLERANCE * doc["speed"]:
-        problems.append(f"speed {doc['speed']} != step_length / step_duration = {step_length / t[-1]}")
+        problems.append(
+            f"speed {doc['speed']} != step_length / step_duration = {step_length / t[-1]}"
+        )
     return problems
 
 

@@ -106,8 +106,8 @@ def test_perturbed_start_converges_back_to_the_orbit(gait, delta_squared):
     # the part along the zero dynamics shrinks by delta^2 (0.86) a step. So d_10 / d_1 is
     # about (delta^2)^9 = 0.26 times what the transient leaves: 0.07 to 0.32 over seeds 0-5,
     # 0.21 for seed 0 (whose first step amplifies the offset 6-fold, off-manifold rates
-    # meeting the output PD loop). The brief's "d_10 < d_1 / 5" is not implied by the physics; what is:
-    # once the transient is gone the distance falls geometrically at delta^2, so
+    # meeting the output PD loop). The brief's "d_10 < d_1 / 5" is not implied by the
+    # physics; what is: once the transient is gone the distance falls geometrically at delta^2, so
     # d_10 <= (delta^2)^7 max(d_1, d_2, d_3) (10 % margin for the end of the transient).
     assert np.all(np.diff(distance[2:]) < 0.0)  # monotone return once the transient is over
     assert distance[10] <= 1.1 * delta_squared**7 * distance[1:4].max()

@@ -142,7 +142,9 @@ def test_kappa2_is_the_gravity_torque_about_the_stance_foot(robot, zd, orbit, s)
     n = node(zd, orbit, s, 1.0)
     q = n["q"]
     g = -robot.model.gravity.linear[2]
-    torque = pin.computeTotalMass(robot.model) * g * (robot.com(q)[0] - robot.foot_position(q, 0)[0])
+    torque = (
+        pin.computeTotalMass(robot.model) * g * (robot.com(q)[0] - robot.foot_position(q, 0)[0])
+    )
     scale = robot.mass * g * 0.1  # [N m] torque of the weight at 10 cm: kappa2 crosses zero
     assert abs(n["kappa2"] - torque) <= RTOL * scale
 
@@ -242,7 +244,9 @@ def test_impact_conserves_angular_momentum_about_the_contact_point(robot, touchd
     M = robot.mass_matrix(q)
     M = np.triu(M) + np.triu(M, 1).T
     impulse_scale = robot.mass * np.abs(v_minus).max()  # [N s]
-    np.testing.assert_allclose(M @ (v_plus - v_minus), J1.T @ hit.impulse, atol=RTOL * impulse_scale)
+    np.testing.assert_allclose(
+        M @ (v_plus - v_minus), J1.T @ hit.impulse, atol=RTOL * impulse_scale
+    )
     np.testing.assert_allclose(J1 @ v_plus, 0.0, atol=RTOL * np.abs(v_minus).max())
     assert robot.kinetic_energy(q, v_plus) < robot.kinetic_energy(q, v_minus)
     assert hit.admissible
@@ -262,7 +266,7 @@ def test_relabelled_post_impact_configuration_is_the_orbit_start(robot, zd, orbi
 
 def test_relabelled_post_impact_velocity_lies_on_the_zero_dynamics(robot, zd, orbit, touchdown):
     """HZD invariance: swap(v+) is along v_dir(0): q_b_dot / theta_dot = h_d'(0) / span."""
-    pre, hit = touchdown
+    _, hit = touchdown
     v_next = robot.swap_legs(hit.v_plus)
     theta_dot_plus = phase_row(robot) @ v_next
     span = orbit["theta_minus"] - orbit["theta_plus"]
