@@ -4,7 +4,7 @@ c_P [W/(N m)^2] = R / (k_t n)^2 is the motor's copper-loss coefficient, which th
 not state. :func:`calibrate` finds the c_P at which the optimal walking gait at 2 m/s has a
 target value of a Table 1 quantity: by default its cost of transport, 0.1421. Both cot and
 w_stat increase monotonically with c_P (more torque-squared cost), so a bracketing
-search in log c_P (Illinois regula falsi, each optimization warm-started from the last)
+search in log c_P (bisection, each optimization warm-started from the last)
 finds it. When the target lies below the c_P = 0 value the calibration is impossible for
 that robot, and the result says so with the c_P = 0 value (nothing is made up).
 """
@@ -66,36 +66,35 @@ def calibrate(
     if f_lo > target:
         f0, g0 = value(0.0)
         if f0 > target:
-            return Calibration(
-                None,
-                quantity,
-                target,
-                f0,
-                g0,
-                evaluations,
+            message = (
                 f"unreachable: even c_P = 0 gives {quantity} {f0:.4f} > {target} "
-                f"for walking at {speed} m/s",
+                f"for walking at {speed} m/s"
             )
+            return Calibration(None, quantity, target, f0, g0, evaluations, message)
         lo, f_lo = 0.0, f0
     f_hi, _ = value(hi)
     if f_hi < target:
         raise ComputationFailed(f"{quantity} {f_hi:.4f} at c_P = {hi} is still below {target}")
-    x_lo, x_hi = (math.log(lo) if lo > 0 else math.log(c_P_range[0]) - 3), math.log(hi)
-    side = 0
-    for _ in range(30):
-        x = (x_lo * (f_hi - target) - x_hi * (f_lo - target)) / (f_hi - f_lo)
+    # bisection in log c_P: robust where local optima make the curve slightly non-monotonic
+    x_lo = math.log(lo) if lo > 0 else math.log(c_P_range[0]) - 3
+    x_hi = math.log(hi)
+    best = None
+    for _ in range(40):
+        x = 0.5 * (x_lo + x_hi)
         f, gait = value(math.exp(x))
-        if abs(f - target) <= tolerance:
-            message = f"calibrated: c_P = {math.exp(x):.4g} gives {quantity} {f:.5f}"
-            return Calibration(math.exp(x), quantity, target, f, gait, evaluations, message)
+        if best is None or abs(f - target) < abs(best[1] - target):
+            best = (math.exp(x), f, gait)
+        if abs(f - target) <= tolerance or x_hi - x_lo < 1e-3:
+            break
         if f < target:
-            x_lo, f_lo = x, f
-            if side == -1:
-                f_hi = target + (f_hi - target) / 2
-            side = -1
+            x_lo = x
         else:
-            x_hi, f_hi = x, f
-            if side == 1:
-                f_lo = target + (f_lo - target) / 2
-            side = 1
-    raise ComputationFailed("calibration did not converge in 30 optimizations")
+            x_hi = x
+    c_P, f, gait = best
+    if abs(f - target) > 10 * tolerance:
+        raise ComputationFailed(
+            f"calibration stalled at c_P = {c_P:.4g} with {quantity} {f:.5f} (target {target}):"
+            " the optimum jumps between local minima there"
+        )
+    message = f"calibrated: c_P = {c_P:.4g} gives {quantity} {f:.5f}"
+    return Calibration(c_P, quantity, target, f, gait, evaluations, message)

@@ -47,9 +47,12 @@ def _optimize(args: argparse.Namespace) -> int:
 
     from planar_biped.errors import OptimizationFailed
     from planar_biped.gait import load_gait, save_gait
-    from planar_biped.optimize import DEFAULT_C_P, optimize_gait
+    from planar_biped.optimize import DEFAULT_C_P, check_inputs, optimize_gait
+    from planar_biped.robot import resolve_urdf
 
     c_P = DEFAULT_C_P if args.cp is None else args.cp
+    check_inputs(args.speed, c_P, args.mu)
+    resolve_urdf(args.robot)
     warm = load_gait(args.warm) if args.warm else None
     print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
     try:

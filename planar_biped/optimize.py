@@ -38,9 +38,13 @@ def _robot(urdf: str) -> Robot:
     return Robot(urdf)
 
 
-@lru_cache(maxsize=8)
 def problem_for(urdf: str, gait: str, degree: int = DEFAULT_DEGREE, nodes: int = DEFAULT_NODES):
     """The (cached) NLP of a gait for a robot (URDF path or shipped name)."""
+    return _problem(str(urdf), gait, int(degree), int(nodes))
+
+
+@lru_cache(maxsize=8)
+def _problem(urdf: str, gait: str, degree: int, nodes: int):
     robot = _robot(urdf)
     if gait == "walking":
         from planar_biped.walking import WalkingProblem

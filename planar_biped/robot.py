@@ -380,13 +380,12 @@ def _mapped_chains(
                     f"{label}: leg {k} foot {entry['foot']!r} is not a link or frame on a shank"
                 )
             picks &= on
-        (index,) = sorted(picks)[:1] or (None,)
-        if index is None or any(index == i for i, _ in enumerate(out) if out[i][0] == chains[index][0]):
-            raise RobotModelError(f"{label}: leg {k} does not name a leg of its own")
-        hip, knee = chains[index]
+        hip, knee = chains[min(picks)]
         out.append((hip, knee, entry.get("foot")))
     if out[0][0] == out[1][0]:
-        raise RobotModelError(f"{label}: both entries name the same leg")
+        raise RobotModelError(
+            f"{label}: both entries name the leg at hip {model.names[out[0][0]]!r}"
+        )
     return out
 
 
@@ -451,15 +450,29 @@ class Robot:
     :attr:`coordinates`. Methods take q (7,) and v (7,) arrays.
     """
 
-    def __init__(self, urdf: str | os.PathLike, name: str | None = None) -> None:
+    def __init__(
+        self,
+        urdf: str | os.PathLike,
+        name: str | None = None,
+        *,
+        mapping: str | os.PathLike | dict | None = None,
+    ) -> None:
         self.urdf_path = resolve_urdf(urdf)
         self.urdf_sha256 = hashlib.sha256(self.urdf_path.read_bytes()).hexdigest()
         self.name = name or self.urdf_path.stem
         body = _load_body(self.urdf_path)
         self.model = _free_model(body)
         self.data = self.model.createData()
+        self.mapping_source: str | None = None  # where the name mapping came from, if any
+        if mapping is None:
+            registered = _registered_mappings().get(str(self.urdf_path.resolve()))
+            beside = mapping_path_for(self.urdf_path)
+            mapping = registered or (beside if beside.is_file() else None)
         try:
-            self.legs = _find_legs(self.model, self.urdf_path)
+            legs_map, label = (None, "") if mapping is None else read_mapping(mapping)
+            if mapping is not None:
+                self.mapping_source = label.removeprefix("mapping ")
+            self.legs = _find_legs(self.model, self.urdf_path, legs_map, label)
         except RobotModelError as exc:
             message = str(exc)
             if self.urdf_path.name not in message:
@@ -598,15 +611,23 @@ class Robot:
         """A few lines for ``check-robot``: mass, segments, legs and feet."""
         lines = [f"robot {self.name}: {self.urdf_path}", f"  total mass {self.mass:.3f} kg"]
         masses = self.body_masses()
-        lines.append(f"  trunk (root link) {masses['trunk']:.3f} kg")
+        pitch = self.model.getJointId("base_pitch")
+        root = next(
+            f.name
+            for f in self.model.frames
+            if f.parentJoint == pitch and f.type == pin.FrameType.BODY
+        )
+        lines.append(f"  trunk (root link {root!r}) {masses['trunk']:.3f} kg")
+        if self.mapping_source is not None:
+            lines.append(f"  names from {self.mapping_source}")
         for k, (leg, (thigh, shank)) in enumerate(
             zip(self.legs, self.segment_lengths(), strict=True)
         ):
             lines.append(
                 f"  leg {k}: hip {leg.hip!r} (axis {'+' if leg.hip_sign > 0 else '-'}y), "
                 f"knee {leg.knee!r} (axis {'+' if leg.knee_sign > 0 else '-'}y), "
-                f"foot {leg.foot!r}; thigh {thigh:.4f} m {masses[leg.hip]:.3f} kg, "
-                f"shank {shank:.4f} m {masses[leg.knee]:.3f} kg"
+                f"foot {leg.foot!r} ({leg.foot_rule}); thigh {thigh:.4f} m "
+                f"{masses[leg.hip]:.3f} kg, shank {shank:.4f} m {masses[leg.knee]:.3f} kg"
             )
         lines.append(f"  coordinates {', '.join(self.coordinates)}")
         return "\n".join(lines)

@@ -72,6 +72,12 @@ class SimulationResult:
                 f"speed {s.speed:.5f} m/s ({_rel(s.speed, self.expected_speed)}), "
                 f"min F_z {s.min_normal_force:.1f} N, max |y| {s.max_output_error:.2e} rad"
             )
+        pulling = [k for k, s in enumerate(self.steps, 1) if s.min_normal_force < -1e-6]
+        if pulling:
+            lines.append(
+                f"warning: the stance foot would need a pulling ground force "
+                f"(F_z < 0) in steps {pulling}: a unilateral contact would lift off"
+            )
         if self.failure:
             lines.append(f"simulation stopped: {self.failure}")
         if self.eigenvalues is not None:

@@ -47,10 +47,6 @@ BAD_INPUTS = {
     "missing URDF": (["--speed", "2.0", "--robot", "missing.urdf"], "missing.urdf"),
     "unknown option": (["--speed", "2.0", "--bogus"], "--bogus"),
 }
-# These four print the "optimizing ..." progress line before the inputs are checked, so
-# stderr has two lines (see the strict xfail below); the other two fail in argparse first.
-PROGRESS_BEFORE_CHECK = {"negative speed", "zero speed", "negative c_P", "missing URDF"}
-
 
 @pytest.mark.parametrize("case", list(BAD_INPUTS))
 def test_bad_input_exits_2_with_a_message_and_no_file(tmp_path, capsys, case):
@@ -66,23 +62,7 @@ def test_bad_input_exits_2_with_a_message_and_no_file(tmp_path, capsys, case):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(
-    "case",
-    [
-        pytest.param(
-            c,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="package bug: cli._optimize prints the 'optimizing ...' progress line "
-                "before optimize_gait validates speed, c_P and the URDF, so bad input gives "
-                "two lines on stderr instead of the contract's one",
-            ),
-        )
-        if c in PROGRESS_BEFORE_CHECK
-        else c
-        for c in BAD_INPUTS
-    ],
-)
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
 def test_bad_input_message_is_exactly_one_line(tmp_path, capsys, case):
     """Bad input writes exactly one line to stderr (DESIGN.md: a one-line message)."""
     options, _ = BAD_INPUTS[case]
