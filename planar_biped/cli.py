@@ -26,9 +26,38 @@ class _Parser(argparse.ArgumentParser):
 def _check_robot(args: argparse.Namespace) -> int:
     from planar_biped.robot import load_robot
 
-    robot = load_robot(args.urdf)
+    robot = load_robot(args.urdf, mapping=args.map)
     print(robot.summary())
     print("ok: a usable planar five-link biped")
+    return 0
+
+
+def _use_map(args: argparse.Namespace) -> None:
+    """``--map FILE`` of a command with ``--robot``: the leg/foot names of that URDF."""
+    if getattr(args, "map", None) and getattr(args, "robot", None):
+        from planar_biped.robot import register_mapping
+
+        register_mapping(args.robot, args.map)
+
+
+def _reduce(args: argparse.Namespace) -> int:
+    from planar_biped.reduce import reduce_humanoid
+    from planar_biped.robot import Robot
+
+    text = reduce_humanoid(
+        args.urdf,
+        hips=args.hips,
+        knees=args.knees,
+        feet=args.feet,
+        mount_rotation=args.mount_x_rotation,
+        out=args.out,
+        name=args.name,
+    )
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    print(Robot(args.out).summary())
+    print(f"wrote {args.out}")
     return 0
 
 
@@ -210,12 +239,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check-robot", help="say whether a URDF is a usable planar biped")
     p.add_argument("urdf", help="URDF path or shipped robot name (e.g. human_five_link)")
+    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping (JSON)")
     p.set_defaults(run=_check_robot)
+
+    p = sub.add_parser("reduce", help="reduce a 3D humanoid URDF to a planar five-link URDF")
+    p.add_argument("urdf", help="URDF path, or erd:human / erd:talos (example-robot-data)")
+    p.add_argument("--hips", help="sagittal hip joints J1,J2 (leg 0, leg 1)")
+    p.add_argument("--knees", help="knee joints K1,K2")
+    p.add_argument("--feet", help="sole frames F1,F2 (default: lowest foot point under ankle)")
+    p.add_argument(
+        "--mount-x-rotation",
+        type=float,
+        default=None,
+        metavar="RAD",
+        help="rotation about x making the model z-up (y-up models: 1.5708)",
+    )
+    p.add_argument("--name", help="robot name in the URDF (default <source>_planar)")
+    p.add_argument("--out", metavar="FILE", help="output URDF (default: standard output)")
+    p.set_defaults(run=_reduce)
 
     p = sub.add_parser("optimize", help="optimal walking or running gait at one speed")
     p.add_argument("gait", choices=["walking", "running"])
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     p.add_argument(
         "--cp",
         type=float,
@@ -233,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds", default="1.5:2.5:0.1", help="start:stop:step [m/s] or a list")
     p.add_argument("--gaits", default="walking,running", help="comma-separated gaits")
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     p.add_argument(
         "--cp",
         type=float,
@@ -259,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", type=float, default=None, help="target value (default: paper)")
     p.add_argument("--speed", type=float, default=2.0, help="walking speed [m/s] (default 2)")
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
@@ -296,6 +345,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in argv or os.environ.get("PLANAR_BIPED_DEBUG", "") not in ("", "0")
     try:
         args = build_parser().parse_args(argv)
+        _use_map(args)
         run: Callable[[argparse.Namespace], int] = args.run
         return run(args)
     except BadInput as exc:

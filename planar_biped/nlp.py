@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+# CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
+INTERRUPTED = "NonIpopt_Exception_Thrown"
+
 
 @dataclass
 class _Block:
@@ -151,6 +154,8 @@ class NLP:
         )
         wall = time.perf_counter() - start
         stats = self._solver.stats()
+        if stats.get("return_status") == INTERRUPTED:
+            raise KeyboardInterrupt  # CasADi turns Ctrl-C into this status: pass it on
         x = np.asarray(result["x"]).ravel()
         g = np.asarray(result["g"]).ravel()
         violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)

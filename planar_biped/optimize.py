@@ -16,8 +16,11 @@ from planar_biped.gait import GAITS, Gait
 from planar_biped.robot import Robot, resolve_urdf
 
 # c_P [W/(N m)^2]: the motor copper-loss coefficient R / (k_t n)^2 (DESIGN.md, c_P protocol).
-# Calibrated to Table 1, walking cot at 2 m/s (planar-biped calibrate); see README.
-DEFAULT_C_P = 1.0e-3
+# Calibrated to Table 1, walking at 2 m/s: the static (copper-loss) work w_stat = 0.0577 of the
+# paper (`planar-biped calibrate --quantity w_stat`, 80 kg human model). Matching the walking
+# cot 0.1421 instead would need c_P ~ 1e-5 (w_stat ~ 0.0002): this model's optimal walk spends
+# 0.141 in mechanical work alone, more than the 0.084 the paper's cot leaves for it (README).
+DEFAULT_C_P = 4.49e-3
 DEFAULT_MU = 0.8
 DEFAULT_DEGREE = 6
 DEFAULT_NODES = 30

@@ -408,7 +408,7 @@ def _reduce(
             raise RobotModelError(f"{label}: unexpected reduced tree {names}")
 
     feet_names, feet_world, rules = [], [], []
-    for leg, (hip, knee) in enumerate(zip(hips_, knees_, strict=True)):
+    for leg, knee in enumerate(knees_):
         k = red.getJointId(knee)
         knee_full = full.getJointId(knee)
         if feet_ is not None:
@@ -429,7 +429,7 @@ def _reduce(
         else:
             below = [j for j in range(1, full.njoints) if full.parents[j] == knee_full]
             shank_frames = [i for i, f in enumerate(red.frames) if f.parentJoint == k]
-            ankle = None
+            ankle, ankle_name = None, ""
             if below:
                 ankle_name = full.names[below[0]]
                 ankle = data.oMf[red.getFrameId(ankle_name)].translation.copy()
@@ -443,7 +443,7 @@ def _reduce(
             else:
                 point = data.oMf[lowest_frame].translation.copy()
                 rule = f"the lowest frame on the shank {red.frames[lowest_frame].name!r}"
-            name = f"{_child_link(full, path, knee)}_sole"
+            name = f"{_lowest_body(red, data, k)}_sole"
         if point[2] >= data.oMi[k].translation[2] - 1e-6:
             raise RobotModelError(f"{label}: the foot of knee {knee!r} is not below the knee")
         feet_names.append(name)
@@ -463,19 +463,35 @@ def _reduce(
     )
 
 
-def _urdf_links(path: Path) -> dict[str, tuple[str, str]]:
-    """joint name -> (parent link, child link) from the URDF text."""
-    root = ET.fromstring(path.read_text())
+def _link_masses(path: Path) -> dict[str, float]:
+    """link name -> mass [kg] from the URDF text (0 for a link without <inertial>)."""
     out = {}
-    for joint in root.findall("joint"):
-        parent, child = joint.find("parent"), joint.find("child")
-        if parent is not None and child is not None:
-            out[joint.get("name", "")] = (parent.get("link", ""), child.get("link", ""))
+    for link in ET.fromstring(path.read_text()).findall("link"):
+        mass = link.find("inertial/mass")
+        try:
+            out[link.get("name", "")] = float(mass.get("value", "0")) if mass is not None else 0.0
+        except ValueError:
+            out[link.get("name", "")] = 0.0
     return out
 
 
-def _child_link(full: pin.Model, path: Path, joint: str) -> str:
-    return _urdf_links(path).get(joint, ("", joint))[1]
+def _segment_link(red: pin.Model, j: int, masses: dict[str, float]) -> str:
+    """A name for the planar link of reduced joint j: its heaviest original link."""
+    bodies = [f.name for f in red.frames if f.parentJoint == j and f.type == pin.FrameType.BODY]
+    if not bodies:
+        return f"{red.names[j]}_link"
+    return max(bodies, key=lambda b: (masses.get(b, 0.0), -bodies.index(b)))
+
+
+def _lowest_body(red: pin.Model, data: pin.Data, j: int) -> str:
+    """The BODY frame on reduced joint j lowest at neutral (the deepest one of equals)."""
+    bodies = [
+        i for i, f in enumerate(red.frames) if f.parentJoint == j and f.type == pin.FrameType.BODY
+    ]
+    if not bodies:
+        return red.names[j]
+    z = min(data.oMf[i].translation[2] for i in bodies)
+    return red.frames[[i for i in bodies if data.oMf[i].translation[2] <= z + 1e-9][-1]].name
 
 
 def _root_link(path: Path) -> str:
@@ -528,10 +544,13 @@ def _segment_visual(link: ET.Element, start: np.ndarray, end: np.ndarray, materi
     """A cylinder from ``start`` to ``end`` (link frame, x-z plane) [m]."""
     d = end - start
     length = float(math.hypot(d[0], d[2]))
+    angle = math.atan2(d[0], d[2])  # rotation about y taking the cylinder's z onto d
+    if abs(angle) > math.pi / 2:  # the same cylinder, a smaller angle
+        angle -= math.copysign(math.pi, angle)
     _visual(
         link,
         0.5 * (start + end),
-        math.atan2(d[0], d[2]),
+        angle,
         material,
         "cylinder",
         radius=_num(0.09 * length),
@@ -545,7 +564,7 @@ def planar_urdf(reduced: ReducedHumanoid, name: str) -> str:
     data = red.createData()
     pin.framesForwardKinematics(red, data, pin.neutral(red))
     pitch = red.getJointId(BASE_JOINTS[2])
-    links = _urdf_links(reduced.source)
+    masses = _link_masses(reduced.source)
 
     def body(j: int) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """(joint origin world, mass, COM world, inertia diagonal about the COM, world axes)."""
@@ -584,7 +603,7 @@ def planar_urdf(reduced: ReducedHumanoid, name: str) -> str:
     def link_name(wanted: str) -> str:
         return wanted if wanted not in joint_names else f"{wanted}_link"
 
-    origin, mass, com, diag = body(pitch)
+    _, mass, com, diag = body(pitch)
     trunk_name = link_name(_root_link(reduced.source))
     trunk = ET.SubElement(robot, "link", name=trunk_name)
     _inertial(trunk, mass, planar(com), diag)
@@ -612,7 +631,7 @@ def planar_urdf(reduced: ReducedHumanoid, name: str) -> str:
             offset = joint_origin - parent_origin
             if j == knee:
                 offset[1] = 0.0  # lateral offsets only at the hips (display)
-            child = link_name(links.get(red.names[j], ("", red.names[j]))[1])
+            child = link_name(_segment_link(red, j, masses))
             axis = data.oMi[j].rotation @ _joint_axis_local(red.joints[j])
             joint = ET.SubElement(robot, "joint", name=red.names[j], type="revolute")
             ET.SubElement(joint, "parent", link=parent)
@@ -750,22 +769,10 @@ def reduce_humanoid(
         )
     if out is not None:
         target = Path(out)
-        if target.parent and not (target.parent if str(target.parent) else Path(".")).is_dir():
+        if not target.parent.is_dir():
             raise BadInput(f"cannot write {target}: directory {target.parent} does not exist")
         atomic_write_text(target, text)
     return text
-
-
-def describe(text: str) -> str:
-    """A few lines about a planar URDF: the shipped package's ``Robot.summary``."""
-    import tempfile
-
-    from planar_biped.robot import Robot
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "reduced.urdf"
-        path.write_text(text)
-        return Robot(path).summary()
 
 
 # ---- command line ----------------------------------------------------------------------

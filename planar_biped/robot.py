@@ -29,6 +29,7 @@ import hashlib
 import json
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -235,7 +236,7 @@ def _distance_from_joint(model: pin.Model, frame: int) -> float:
 
 
 def _find_foot(
-    model: pin.Model, knee: int, name: str, wanted: str | None = None
+    model: pin.Model, knee: int, name: str, wanted: str | None = None, label: str = "mapping"
 ) -> tuple[int, str]:
     """The foot frame of a shank and the rule that found it.
 
@@ -249,21 +250,19 @@ def _find_foot(
     if wanted is not None:
         ids = [i for i, f in enumerate(frames) if f.name == wanted]
         if not ids:
-            raise RobotModelError(
-                f"the mapping's foot {wanted!r} is not a link or frame of the URDF"
-            )
+            raise RobotModelError(f"{label}: foot {wanted!r} is not a link or frame of the URDF")
         on_shank = [i for i in ids if frames[i].parentJoint == knee]
         if not on_shank:
             other = model.names[frames[ids[0]].parentJoint]
             raise RobotModelError(
-                f"the mapping's foot {wanted!r} is not on the shank of knee {name!r} "
+                f"{label}: foot {wanted!r} is not on the shank of knee {name!r} "
                 f"(it moves with joint {other!r})"
             )
         bodies = [i for i in on_shank if frames[i].type == pin.FrameType.BODY]
         foot = (bodies or on_shank)[0]
         if _distance_from_joint(model, foot) < 1e-9:
             raise RobotModelError(
-                f"the mapping's foot {wanted!r} is at knee {name!r}: a point foot is at the sole"
+                f"{label}: foot {wanted!r} is at knee {name!r}: a point foot is at the sole"
             )
         return foot, "named by the mapping"
     is_parent = {f.parentFrame for f in frames}
@@ -426,7 +425,7 @@ def _find_legs(
         picked = _mapped_chains(model, chains, mapping, label)
     legs = []
     for hip, knee, wanted in picked:
-        foot, rule = _find_foot(model, knee, model.names[knee], wanted)
+        foot, rule = _find_foot(model, knee, model.names[knee], wanted, label)
         legs.append(
             Leg(
                 hip=model.names[hip],
@@ -448,6 +447,11 @@ class Robot:
 
     All positions are world (x, z) in [m], velocities in [m/s] or [rad/s]; q and v follow
     :attr:`coordinates`. Methods take q (7,) and v (7,) arrays.
+
+    ``mapping`` (a JSON file or a dict, see the module docstring) names the legs' joints and
+    feet where the tree is ambiguous; without it a mapping registered for the URDF
+    (:func:`register_mapping`) or ``<urdf stem>.map.json`` beside the URDF is used if present.
+    :attr:`mapping_source` says which one was used (None: none).
     """
 
     def __init__(
@@ -633,6 +637,24 @@ class Robot:
         return "\n".join(lines)
 
 
-def load_robot(urdf: str | os.PathLike = "human_five_link") -> Robot:
-    """Load a URDF (path or shipped name) as a planar five-link biped."""
-    return Robot(urdf)
+def load_robot(
+    urdf: str | os.PathLike = "human_five_link",
+    *,
+    mapping: str | os.PathLike | dict | None = None,
+) -> Robot:
+    """Load a URDF (path or shipped name) as a planar five-link biped (``mapping``: see Robot)."""
+    return Robot(urdf, mapping=mapping)
+
+
+def legs_mapping(legs: Sequence[Sequence[str]], feet: Sequence[str]) -> dict:
+    """The mapping that names a gait file's legs and feet (its ``trajectory`` record).
+
+    ``Robot(urdf, mapping=legs_mapping(traj["legs"], traj["feet"]))`` rebuilds the robot
+    exactly as the gait was computed, whatever mapping was used then.
+    """
+    return {
+        "legs": [
+            {"hip": str(leg[0]), "knee": str(leg[1]), "foot": str(foot)}
+            for leg, foot in zip(legs, feet, strict=True)
+        ]
+    }
