@@ -354,7 +354,7 @@ def _reduce(
     if preset is not None:
         hips_ = hips_ or preset.hips
         knees_ = knees_ or preset.knees
-        if hips is None and knees is None and feet is None:
+        if feet_ is None and knees_ == preset.knees:
             feet_ = preset.feet
         if mount_rotation is None:
             mount_rotation = preset.mount_x_rotation
@@ -747,7 +747,8 @@ def reduce_humanoid(
         mount_rotation: The rotation of the humanoid's root link in the planar base frame
             (3x3), or an angle about x [rad]; None: identity (or the preset's).
         out: Write the text there too (atomically).
-        name: The robot name in the URDF (default ``<source stem>_planar``).
+        name: The robot name in the URDF (default: the stem of ``out``, else
+            ``<source stem>_planar``).
 
     Returns:
         The URDF text; the same inputs always give the same text.
@@ -757,7 +758,7 @@ def reduce_humanoid(
             sagittal after mounting, a foot frame off the shank.
     """
     reduced = _reduce(urdf_or_robot_name, hips, knees, feet, mount_rotation)
-    name = name or f"{reduced.source.stem}_planar"
+    name = name or (Path(out).stem if out is not None else f"{reduced.source.stem}_planar")
     if not name or any(ch.isspace() for ch in name):
         raise BadInput(f"robot name must be non-empty without whitespace, got {name!r}")
     text = planar_urdf(reduced, name)

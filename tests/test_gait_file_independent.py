@@ -201,14 +201,22 @@ def check_gait_file(path: Path) -> list[str]:
     if abs(swing_pos[-1, 1]) > CONTACT_POSITION_TOLERANCE:
         problems.append(f"the swing foot is not on the ground at touchdown ({swing_pos[-1, 1]})")
 
-    # (c) v = dq/dt, a = dv/dt
+    if np.any(stance_pos[~stance, 1] < -CONTACT_POSITION_TOLERANCE):
+        problems.append("the lifted stance foot goes below the ground in flight")
+
+    # (c) v = dq/dt, a = dv/dt, within each phase (a may jump at lift-off)
+    blocks = np.split(np.arange(n), np.flatnonzero(np.diff(stance.astype(int))) + 1)
     for name, x, dx in (("v", q, v), ("a", v, a)):
-        error = np.abs(np.gradient(x, t, axis=0, edge_order=2) - dx).max()
+        error = max(
+            np.abs(np.gradient(x[b], t[b], axis=0, edge_order=2) - dx[b]).max()
+            for b in blocks
+            if len(b) >= 3
+        )
         if error > DERIVATIVE_TOLERANCE * np.abs(dx).max():
             problems.append(f"{name} is not the time derivative of the samples (error {error:.3g})")
 
     # (d) metrics by the trapezoid rule (eqs. 6, 7) and our own impact
-    step_length = swing_pos[-1, 0] - stance_pos[-1, 0]
+    step_length = swing_pos[-1, 0] - stance_pos[0, 0]  # from the foothold of this step
     weight_length = mass * g * step_length
     power = u * v[:, 3:]
     electric = np.maximum(doc["c_P"] * u**2 + power, 0.0)
@@ -223,7 +231,8 @@ def check_gait_file(path: Path) -> list[str]:
     e_minus = pin.computeKineticEnergy(model, data, q[-1], v[-1])
     e_plus = pin.computeKineticEnergy(model, data, q[-1], v_plus)
     last_stance = int(np.flatnonzero(stance)[-1]) if stance.any() else 0
-    L_minus = angular_momentum(model, data, q[last_stance], v[last_stance], stance_pos[-1])
+    # delta (DESIGN.md): L- about the stance foot at the end of stance (lift-off in running)
+    L_minus = angular_momentum(model, data, q[last_stance], v[last_stance], stance_pos[0])
     L_plus = angular_momentum(model, data, q[-1], v_plus, swing_pos[-1])
     recomputed = {
         "cot": cot,

@@ -72,7 +72,6 @@ def _kernel_environment(monkeypatch: pytest.MonkeyPatch, jupyter_path: Path) -> 
 
     monkeypatch.setenv(TEST_VARIABLE, "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.setenv("PLANAR_BIPED_DEBUG", "1")  # a failing CLI call shows its traceback
     monkeypatch.setenv(
         "JUPYTER_PATH",
         os.pathsep.join(filter(None, [str(jupyter_path), os.environ.get("JUPYTER_PATH")])),

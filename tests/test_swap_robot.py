@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -38,7 +39,7 @@ DYNAMICS_TOLERANCE = 1e-9  # planar URDF (12 digits) vs the locked full model, M
 def _clean_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     """No traceback requests and no mapping registered by an earlier ``--map``."""
     monkeypatch.delenv("PLANAR_BIPED_DEBUG", raising=False)
-    monkeypatch.delenv("PLANAR_BIPED_ROBOT_MAPS", raising=False)
+    monkeypatch.setenv("PLANAR_BIPED_ROBOT_MAPS", "")  # restored after each test
 
 
 # ---- a URDF written by someone else ---------------------------------------------------------
@@ -214,7 +215,7 @@ def test_foreign_walking_equals_the_human_optimum(foreign_gait) -> None:
 
     human = optimal_gait("walking", 0.8)
     for key in ("cot", "step_length", "delta", "u_max"):
-        assert foreign_gait.metrics[key] == pytest.approx(human.metrics[key], rel=1e-4), key
+        assert foreign_gait.metrics[key] == pytest.approx(human.metrics[key], rel=1e-6), key
 
 
 @pytest.mark.slow
@@ -307,6 +308,29 @@ def test_cli_map_option(markers_path: Path, tmp_path: Path, capfd) -> None:
     assert main(["check-robot", str(markers_path), "--map", str(mapping)]) == 0
     out, _ = capfd.readouterr()
     assert "foot 'L_ShinMarker2' (named by the mapping)" in out and "names.json" in out
+
+
+def test_registered_mapping_reaches_worker_processes(markers_path: Path, tmp_path: Path) -> None:
+    """``--map`` of optimize/sweep registers the mapping in the environment (spawned sweep
+    workers inherit it): a later ``Robot(urdf)`` without a mapping uses it."""
+    from planar_biped.robot import MAPPINGS_ENV, register_mapping
+
+    mapping = tmp_path / "names.json"
+    mapping.write_text(json.dumps(_mapping(feet=("L_ShinMarker1", "R_ShinMarker1"))))
+    register_mapping(markers_path, mapping)
+    assert str(markers_path.resolve()) in json.loads(os.environ[MAPPINGS_ENV])
+    assert Robot(markers_path).legs[1].foot == "R_ShinMarker1"
+    assert Robot(markers_path, mapping=_mapping(feet=("L_Tip", "R_Tip"))).legs[1].foot == "R_Tip"
+
+
+def test_gait_record_rebuilds_the_mapped_robot(markers_path: Path) -> None:
+    """``legs_mapping(traj.legs, traj.feet)``: a gait file's record is itself a mapping."""
+    from planar_biped.robot import legs_mapping
+
+    mapped = Robot(markers_path, mapping=_mapping(feet=("L_ShinMarker2", "R_ShinMarker2")))
+    legs = [(leg.hip, leg.knee) for leg in mapped.legs]
+    again = Robot(markers_path, mapping=legs_mapping(legs, [leg.foot for leg in mapped.legs]))
+    assert again.legs == mapped.legs
 
 
 @pytest.mark.parametrize(
@@ -621,6 +645,21 @@ def test_y_up_human_without_mount_rotation_gets_a_hint(erd_robots: Path) -> None
         reduce_humanoid(
             urdf, hips=("left_hip_Z", "right_hip_Z"), knees=("left_knee_Z", "right_knee_Z")
         )
+
+
+@pytest.mark.slow
+def test_reduced_human_walks_with_hips_about_minus_y(erd_robots: Path, tmp_path: Path) -> None:
+    """The reduced example-robot-data human (hip axes -y, knees +y) walks at 0.8 m/s."""
+    from planar_biped.gait import save_gait
+    from planar_biped.optimize import optimize_gait
+    from planar_biped.reduce import reduce_humanoid
+
+    urdf = tmp_path / "human_planar.urdf"
+    reduce_humanoid("erd:human", out=urdf)
+    gait = optimize_gait("walking", 0.8, robot=str(urdf))
+    path = tmp_path / "human_planar_walking.json"
+    save_gait(gait, path)
+    assert check_gait_file(path) == []
 
 
 @pytest.mark.slow
