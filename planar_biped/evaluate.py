@@ -364,7 +364,7 @@ def running_gait(
     phase = ["stance" if flag else "flight" for flag in in_stance]
     trajectory = _trajectory(robot, t, phase, parts)
     cot_quadrature = float(problem.outputs(solution.x, [speed, c_P, mu])[12])
-    return _assemble(
+    gait = _assemble(
         "running",
         problem,
         orbit,
@@ -378,3 +378,9 @@ def running_gait(
         trajectory=trajectory,
         cot_quadrature=cot_quadrature,
     )
+    if T_f <= 1.01 * problem.min_flight:  # honest: a run that would rather not fly
+        gait.solver["notes"] = [
+            f"the flight phase is at its lower bound ({problem.min_flight} s): the optimal "
+            "run at this speed would rather not leave the ground"
+        ]
+    return gait

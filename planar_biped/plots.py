@@ -15,8 +15,10 @@ from matplotlib.figure import Figure
 from planar_biped.gait import Gait
 from planar_biped.impact import running_touchdown, walking_impact
 from planar_biped.robot import Robot
+from planar_biped.running import MIN_FLIGHT
 
 COLORS = {"walking": "tab:blue", "running": "tab:red"}
+BARELY_FLYING = 1.01 * MIN_FLIGHT  # [s] flight at the optimizer's lower bound
 
 
 def _series(points, key: str):
@@ -34,6 +36,23 @@ def cot_figure(points: dict, transition: dict | None) -> Figure:
         if ok:
             v, c = zip(*ok, strict=True)
             ax.plot(v, c, "o-", color=COLORS.get(gait), label=gait)
+        grounded = [
+            (p.speed, p.metrics["cot"])
+            for p in pts
+            if p.converged
+            and gait == "running"
+            and p.metrics.get("flight_duration", 1) <= MIN_FLIGHT
+        ]
+        if grounded:
+            v, c = zip(*grounded, strict=True)
+            ax.plot(
+                v,
+                c,
+                "o",
+                mfc="white",
+                color=COLORS.get(gait),
+                label="running, flight at its 5 ms lower bound",
+            )
         for speed in bad:
             ax.axvline(speed, color=COLORS.get(gait), alpha=0.15, lw=4)
     if transition:

@@ -289,10 +289,13 @@ class ReducedHumanoid:
     foot_rules: tuple[str, str]
 
 
-def _lowest_geometry_point(
-    full: pin.Model, path: Path, knee_full: int, R: np.ndarray
-) -> float | None:
-    """The lowest world z [m] at neutral of the geometry below (and on) a knee, or None."""
+def _geometry_lowest_points(
+    full: pin.Model, path: Path, R: np.ndarray
+) -> list[tuple[int, float]] | None:
+    """(parent joint, lowest world z [m]) of each visual geometry at neutral, or None.
+
+    None when the URDF's geometry (meshes) cannot be loaded.
+    """
     dirs = [str(path.parent), str(path.parent.parent), str(path.parent.parent.parent)]
     try:
         robots = example_robot_data_dir()
@@ -303,19 +306,15 @@ def _lowest_geometry_point(
         geom = pin.buildGeomFromUrdf(full, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
     except Exception:  # missing meshes: fall back to frames
         return None
-    data, gdata = full.createData(), None
-    gdata = geom.createData()
+    data, gdata = full.createData(), geom.createData()
     pin.updateGeometryPlacements(full, data, geom, gdata, pin.neutral(full))
-    lowest = None
+    out = []
     for i, obj in enumerate(geom.geometryObjects):
-        j = obj.parentJoint
-        if j != knee_full and knee_full not in _ancestors(full, j):
-            continue
         placement = gdata.oMg[i]
         z = _lowest_z(obj.geometry, R @ placement.rotation, (R @ placement.translation)[2])
         if z is not None:
-            lowest = z if lowest is None else min(lowest, z)
-    return lowest
+            out.append((int(obj.parentJoint), z))
+    return out
 
 
 def _lowest_z(shape, rotation: np.ndarray, z0: float) -> float | None:
@@ -377,9 +376,8 @@ def _reduce(
                     f"{full.joints[j].shortname().replace('JointModel', '')}; hips and knees "
                     "must be revolute"
                 )
-    if full.getJointId(hips_[0]) in _ancestors(full, full.getJointId(hips_[1])) or full.getJointId(
-        hips_[1]
-    ) in _ancestors(full, full.getJointId(hips_[0])):
+    h0, h1 = full.getJointId(hips_[0]), full.getJointId(hips_[1])
+    if h0 in _ancestors(full, h1) or h1 in _ancestors(full, h0):
         raise RobotModelError(f"{label}: hips {hips_[0]!r} and {hips_[1]!r} are on one chain")
 
     mounted = mounted_model(full, R)
@@ -408,6 +406,7 @@ def _reduce(
             raise RobotModelError(f"{label}: unexpected reduced tree {names}")
 
     feet_names, feet_world, rules = [], [], []
+    geometry: list[tuple[int, float]] | None = None  # loaded once, when a foot needs it
     for leg, knee in enumerate(knees_):
         k = red.getJointId(knee)
         knee_full = full.getJointId(knee)
@@ -434,16 +433,22 @@ def _reduce(
                 ankle_name = full.names[below[0]]
                 ankle = data.oMf[red.getFrameId(ankle_name)].translation.copy()
             lowest_frame = min(shank_frames, key=lambda i: data.oMf[i].translation[2])
-            z = _lowest_geometry_point(full, path, knee_full, R)
-            if z is not None:
+            frame_z = data.oMf[lowest_frame].translation[2]
+            if geometry is None:
+                geometry = _geometry_lowest_points(full, path, R) or []
+            below_knee = [
+                z for j, z in geometry if j == knee_full or knee_full in _ancestors(full, j)
+            ]
+            if below_knee and min(below_knee) < frame_z:
                 anchor = ankle if ankle is not None else data.oMf[lowest_frame].translation
-                point = np.array([anchor[0], anchor[1], z])
-                where = f"under the ankle {ankle_name!r}" if ankle is not None else ""
-                rule = f"the lowest point of the foot geometry {where}".strip()
+                point = np.array([anchor[0], anchor[1], min(below_knee)])
+                where = f" under the ankle {ankle_name!r}" if ankle is not None else ""
+                rule = f"the lowest point of the foot geometry{where}"
+                name = f"{_lowest_body(red, data, k)}_sole"
             else:
                 point = data.oMf[lowest_frame].translation.copy()
-                rule = f"the lowest frame on the shank {red.frames[lowest_frame].name!r}"
-            name = f"{_lowest_body(red, data, k)}_sole"
+                name = _lowest_body(red, data, k)
+                rule = f"the lowest frame on the shank {name!r}"
         if point[2] >= data.oMi[k].translation[2] - 1e-6:
             raise RobotModelError(f"{label}: the foot of knee {knee!r} is not below the knee")
         feet_names.append(name)

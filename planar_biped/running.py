@@ -31,6 +31,7 @@ from planar_biped.zero_dynamics import FlightZeroDynamics, RobotFunctions, Stanc
 
 SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-stance, shaped 4 s (1 - s)
 MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
+MIN_FLIGHT = 0.005  # [s] shortest flight phase the optimizer may choose
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,7 @@ class RunningProblem:
         self.degree = degree
         self.flight_degree = flight_degree
         self.swing_clearance = SWING_CLEARANCE
+        self.min_flight = MIN_FLIGHT
         self.functions = functions or RobotFunctions(robot)
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
@@ -106,7 +108,7 @@ class RunningProblem:
         th_m = nlp.variable("theta_minus", 1, 1, 0.0, 1.2)
         thd_m = nlp.variable("theta_dot_minus", 1, 1, 0.3, 30.0)
         Af = nlp.variable("alpha_flight", 4, Mf - 1, *knee_bounds(robot, Mf - 1))
-        T_f = nlp.variable("flight_duration", 1, 1, 0.005, 0.6)
+        T_f = nlp.variable("flight_duration", 1, 1, MIN_FLIGHT, 0.6)
         sigma = nlp.variable("slack", 4, Q.size, 0.0, np.inf)
         sigma_f = nlp.variable("slack_flight", 4, Qf.size, 0.0, np.inf)
 

@@ -538,6 +538,36 @@ def test_planar_urdf_has_the_locked_full_model_dynamics(
                 assert np.abs(robot.foot_jacobian(q, leg) - J[[0, 2]]).max() < 1e-9
 
 
+@pytest.mark.parametrize("feet", [None, ("L_sole", "R_sole")], ids=["lowest_point", "given"])
+def test_reducing_a_planar_urdf_changes_nothing(foreign_path: Path, tmp_path: Path, feet) -> None:
+    """A five-link URDF is its own reduction: same M, h and feet (the -y knees kept as -y);
+    without given feet the lowest point on the shank (the sole frame, below the shin's
+    cylinder) is the foot."""
+    from planar_biped.reduce import reduce_humanoid
+
+    out = tmp_path / "again.urdf"
+    reduce_humanoid(
+        foreign_path,
+        hips=("L_HipPitch", "R_HipPitch"),
+        knees=("L_Knee", "R_Knee"),
+        feet=feet,
+        out=out,
+    )
+    before, after = Robot(foreign_path), Robot(out)
+    assert after.coordinates == before.coordinates
+    assert [leg.knee_sign for leg in after.legs] == [-1.0, -1.0]
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q, v = random_q(rng), random_v(rng)
+        assert np.abs(after.mass_matrix(q) - before.mass_matrix(q)).max() < DYNAMICS_TOLERANCE
+        h = before.nonlinear_effects(q, v)
+        assert np.abs(after.nonlinear_effects(q, v) - h).max() < DYNAMICS_TOLERANCE
+        for leg in (0, 1):
+            assert np.allclose(
+                after.foot_position(q, leg), before.foot_position(q, leg), atol=1e-11
+            )
+
+
 def test_human_feet_are_under_the_ankles_at_the_sole(erd_robots: Path, tmp_path: Path) -> None:
     """Human (y-up, mounted by Rx(pi/2)): hips about -y, knees about +y; the computed foot is
     straight under the ankle at the lowest point of the foot mesh, below the ankle frame."""
