@@ -60,7 +60,7 @@ def cot_figure(points: dict, transition: dict | None) -> Figure:
         ax.annotate(
             f"transition {transition['speed']:.2f} m/s",
             (transition["speed"], transition["cot"]),
-            xytext=(8, 12),
+            xytext=(12, -40),
             textcoords="offset points",
         )
     ax.set_xlabel("average speed [m/s]")
