@@ -218,6 +218,7 @@ def _assemble(
             "cot_quadrature": cot_quadrature,
             "cot_quadrature_error": cot_quadrature - metrics["cot"],
             "reasons": reasons,
+            "warm_start": solution.warm_start(),
         },
     )
 

@@ -15,6 +15,15 @@ import numpy as np
 
 # CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
 INTERRUPTED = "NonIpopt_Exception_Thrown"
+COLD = {"ipopt.mu_strategy": "adaptive"}
+WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
+    "ipopt.mu_strategy": "monotone",
+    "ipopt.mu_init": 1e-4,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+}
 
 
 @dataclass
@@ -38,6 +47,12 @@ class Solution:
     worst_constraint: str
     wall_time: float
     x: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    lam_g: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+    def warm_start(self) -> dict[str, list[float]]:
+        """Primal point and multipliers, JSON-ready, to warm-start a neighbouring solve."""
+        return {"x": self.x.tolist(), "lam_x": self.lam_x.tolist(), "lam_g": self.lam_g.tolist()}
 
 
 class NLP:
@@ -124,6 +139,21 @@ class NLP:
         )
 
     def build(self, options: dict | None = None) -> None:
+        """Create IPOPT for cold starts; the warm-start solver is created on first use."""
+        self._options = options or {}
+        self._solver = self._ipopt(COLD)
+        self._warm_solver = None
+        self._g_lo = np.concatenate(self._g_lower)
+        self._g_hi = np.concatenate(self._g_upper)
+        self._x_lo = np.concatenate([b.lower for b in self._blocks])
+        self._x_hi = np.concatenate([b.upper for b in self._blocks])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(number of variables, number of constraints)."""
+        return self.x.shape[0], self.g.shape[0]
+
+    def _ipopt(self, mode: dict):
         opts = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -133,27 +163,35 @@ class NLP:
             "ipopt.constr_viol_tol": 1e-8,
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
-            "ipopt.mu_strategy": "adaptive",
+            **mode,
         }
-        opts.update(options or {})
+        opts.update(self._options)
         problem = {"x": self.x, "f": self.objective, "g": self.g, "p": ca.vertcat(*self._params)}
-        self._solver = ca.nlpsol("gait", "ipopt", problem, opts)
-        self._g_lo = np.concatenate(self._g_lower)
-        self._g_hi = np.concatenate(self._g_upper)
-        self._x_lo = np.concatenate([b.lower for b in self._blocks])
-        self._x_hi = np.concatenate([b.upper for b in self._blocks])
+        return ca.nlpsol("gait", "ipopt", problem, opts)
 
-    def solve(self, guess: np.ndarray, params: dict[str, float]) -> Solution:
+    def solve(
+        self, guess: np.ndarray, params: dict[str, float], multipliers: dict | None = None
+    ) -> Solution:
+        """Run IPOPT from ``guess``; with ``multipliers`` ({"lam_x", "lam_g"} of a neighbouring
+        solution) a warm start: small initial barrier, the multipliers kept (2-3x fewer
+        iterations along a speed continuation)."""
         if self._solver is None:
             self.build()
         p = np.array([params[n] for n in self._param_names], dtype=float)
         x0 = np.clip(guess, self._x_lo, self._x_hi)
+        args = {"x0": x0, "p": p, "lbx": self._x_lo, "ubx": self._x_hi, "lbg": self._g_lo,
+                "ubg": self._g_hi}  # fmt: skip
+        solver = self._solver
+        n_x, n_g = len(x0), len(self._g_lo)
+        if multipliers and len(multipliers["lam_x"]) == n_x and len(multipliers["lam_g"]) == n_g:
+            if self._warm_solver is None:
+                self._warm_solver = self._ipopt(WARM)
+            solver = self._warm_solver
+            args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()
-        result = self._solver(
-            x0=x0, p=p, lbx=self._x_lo, ubx=self._x_hi, lbg=self._g_lo, ubg=self._g_hi
-        )
+        result = solver(**args)
         wall = time.perf_counter() - start
-        stats = self._solver.stats()
+        stats = solver.stats()
         if stats.get("return_status") == INTERRUPTED:
             raise KeyboardInterrupt  # CasADi turns Ctrl-C into this status: pass it on
         x = np.asarray(result["x"]).ravel()
@@ -172,4 +210,6 @@ class NLP:
             worst_constraint=self._g_names[worst] if violation.size else "",
             wall_time=wall,
             x=x,
+            lam_x=np.asarray(result["lam_x"]).ravel(),
+            lam_g=np.asarray(result["lam_g"]).ravel(),
         )

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
+import numpy as np
+
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import GAITS, Gait
 from planar_biped.robot import Robot, resolve_urdf
@@ -84,10 +86,16 @@ def optimize_gait(
     urdf = str(robot)
     resolve_urdf(urdf)  # a clear error before any work
     problem = problem_for(urdf, gait, degree, nodes)
-    guess = None
+    guess, multipliers = None, None
     if warm_start is not None and warm_start.gait == gait:
-        guess = problem.guess_from(warm_start.parameters, speed)
-    result = problem.optimize(speed, c_P=c_P, mu=mu, guess=guess, urdf_given=urdf)
+        stored = warm_start.solver.get("warm_start") or {}
+        if len(stored.get("x", [])) == problem.nlp.size[0]:  # same NLP: the full point
+            guess, multipliers = np.asarray(stored["x"], dtype=float), stored
+        else:
+            guess = problem.guess_from(warm_start.parameters, speed)
+    result = problem.optimize(
+        speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers, urdf_given=urdf
+    )
     if not result.converged and guess is not None:
         # continuation failed: a cold start from the default guess before giving up
         cold = problem.optimize(speed, c_P=c_P, mu=mu, guess=None, urdf_given=urdf)

@@ -287,10 +287,16 @@ class RunningProblem:
 
     # ---- solving ----------------------------------------------------------------------
     def solve(
-        self, speed: float, *, c_P: float, mu: float = 0.8, guess: np.ndarray | None = None
+        self,
+        speed: float,
+        *,
+        c_P: float,
+        mu: float = 0.8,
+        guess: np.ndarray | None = None,
+        multipliers: dict | None = None,
     ) -> tuple[Solution, RunningOrbit]:
         x0 = self.guess(speed) if guess is None else guess
-        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu})
+        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu}, multipliers)
         out = self.outputs(solution.x, [speed, c_P, mu])
         orbit = RunningOrbit(
             alpha=np.asarray(out[0]),
@@ -313,9 +319,10 @@ class RunningProblem:
         c_P: float,
         mu: float = 0.8,
         guess: np.ndarray | None = None,
+        multipliers: dict | None = None,
         urdf_given: str | None = None,
     ) -> Gait:
-        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess)
+        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers)
         return running_gait(
             self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
         )

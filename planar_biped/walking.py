@@ -220,11 +220,17 @@ class WalkingProblem:
         return self._with_slack(alpha[:, 2:], float(parameters["theta_minus"]), speed)
 
     def solve(
-        self, speed: float, *, c_P: float, mu: float = 0.8, guess: np.ndarray | None = None
+        self,
+        speed: float,
+        *,
+        c_P: float,
+        mu: float = 0.8,
+        guess: np.ndarray | None = None,
+        multipliers: dict | None = None,
     ) -> tuple[Solution, WalkingOrbit]:
         """Run IPOPT at one speed [m/s]; returns the raw solution and its orbit parameters."""
         x0 = self.guess(speed) if guess is None else guess
-        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu})
+        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu}, multipliers)
         out = self.outputs(solution.x, [speed, c_P, mu])
         orbit = WalkingOrbit(
             alpha=np.asarray(out[0]),
@@ -242,10 +248,11 @@ class WalkingProblem:
         c_P: float,
         mu: float = 0.8,
         guess: np.ndarray | None = None,
+        multipliers: dict | None = None,
         urdf_given: str | None = None,
     ) -> Gait:
         """Solve and sample: the gait with its metrics and honest ``converged`` flag."""
-        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess)
+        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers)
         return walking_gait(
             self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
         )
