@@ -8,6 +8,7 @@ or usage. Errors are one line on stderr, never a traceback (``--debug`` or
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -61,6 +62,28 @@ def _reduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_writable(path: str, option: str) -> None:
+    """BadInput before any work when the output file ``path`` cannot be written.
+
+    The nearest existing folder of ``path`` must take a (deleted at once) temporary file, so a
+    long computation is never lost to an unwritable ``--out``.
+    """
+    import tempfile
+    from pathlib import Path
+
+    target = Path(path)
+    if target.is_dir():
+        raise BadInput(f"{option} {path} is a folder; give a file name")
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise BadInput(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
+
+
 def _format_metrics(gait) -> str:
     m = gait.metrics
     return (
@@ -77,11 +100,17 @@ def _optimize(args: argparse.Namespace) -> int:
     from planar_biped.errors import OptimizationFailed
     from planar_biped.gait import load_gait, save_gait
     from planar_biped.optimize import DEFAULT_C_P, check_inputs, optimize_gait
-    from planar_biped.robot import resolve_urdf
+    from planar_biped.robot import Robot
 
     c_P = DEFAULT_C_P if args.cp is None else args.cp
     check_inputs(args.speed, c_P, args.mu)
-    resolve_urdf(args.robot)
+    if args.degree < 4:
+        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
+    if args.nodes < 2:
+        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
+    if args.out:
+        _check_writable(args.out, "--out")
+    Robot(args.robot)  # a one-line error for a bad URDF before any progress output
     warm = load_gait(args.warm) if args.warm else None
     print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
     try:
@@ -120,6 +149,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from planar_biped.robot import Robot
     from planar_biped.simulate import simulate
 
+    if not math.isfinite(args.perturb) or args.perturb < 0:
+        raise BadInput(f"--perturb must be a non-negative number, got {args.perturb}")
     gait = load_gait(args.gait)
     robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
 
@@ -164,7 +195,7 @@ def _sweep(args: argparse.Namespace) -> int:
             "(run the same command again to resume)",
             file=sys.stderr,
         )
-        return 130
+        return 128 + stop.signum  # the shell convention: 130 for Ctrl-C, 143 for SIGTERM
     print(result.summary())
     print(f"wrote {args.out}/sweep.json, sweep.csv, table1.md, gaits/ and the figures")
     return 0
@@ -206,6 +237,8 @@ def _replay(args: argparse.Namespace) -> int:
 
     if args.steps < 1:
         raise BadInput(f"replay: --steps must be >= 1, got {args.steps}")
+    if args.html is not None:
+        _check_writable(args.html, "--html")
     gait = load_gait(args.gait)
     robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
     from planar_biped import viz

@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,20 @@ METRICS = (
     "flight_duration",
 )
 MIN_SAMPLES = 200
+
+
+def _short(value: Any) -> str:
+    """A short one-line repr of a value read from a file, for messages."""
+    return reprlib.repr(value)
+
+
+def _check_names(names: Any, count: int, what: str) -> None:
+    if (
+        not isinstance(names, list | tuple)
+        or len(names) != count
+        or not all(isinstance(n, str) for n in names)
+    ):
+        raise GaitFileError(f"{what} must be a list of {count} names, got {_short(names)}")
 
 
 def _frozen(x: Any, shape_tail: tuple[int, ...], name: str) -> np.ndarray:
@@ -108,6 +123,17 @@ class Trajectory:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Trajectory:
         try:
+            _check_names(d["coordinates"], 7, "trajectory.coordinates")
+            _check_names(d["feet"], 2, "trajectory.feet")
+            if not isinstance(d["legs"], list | tuple) or len(d["legs"]) != 2:
+                raise GaitFileError("trajectory.legs must list 2 legs of [hip, knee]")
+            for leg in d["legs"]:
+                _check_names(leg, 2, "trajectory.legs")
+            stance_leg = d.get("stance_leg", 0)
+            if stance_leg not in (0, 1) or isinstance(stance_leg, bool | float):
+                raise GaitFileError(
+                    f"trajectory.stance_leg must be 0 or 1, got {_short(stance_leg)}"
+                )
             return cls(
                 coordinates=tuple(d["coordinates"]),
                 legs=(tuple(d["legs"][0]), tuple(d["legs"][1])),
@@ -119,9 +145,9 @@ class Trajectory:
                 a=d["a"],
                 u=d["u"],
                 grf=d["grf"],
-                stance_leg=int(d.get("stance_leg", 0)),
+                stance_leg=int(stance_leg),
             )
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
+        except (KeyError, IndexError, TypeError, ValueError, OverflowError) as exc:
             raise GaitFileError(f"trajectory is malformed ({type(exc).__name__}: {exc})") from None
 
 
@@ -146,11 +172,15 @@ class Gait:
 
     def __post_init__(self) -> None:
         if self.gait not in GAITS:
-            raise GaitFileError(f"gait must be one of {GAITS}, got {self.gait!r}")
+            raise GaitFileError(f"gait must be one of {GAITS}, got {_short(self.gait)}")
         for key in ("speed", "c_P", "mu"):
             value = getattr(self, key)
-            if not isinstance(value, int | float) or not math.isfinite(value):
-                raise GaitFileError(f"{key} must be a finite number, got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+            ):
+                raise GaitFileError(f"{key} must be a finite number, got {_short(value)}")
         missing = [m for m in METRICS if m not in self.metrics]
         if missing:
             raise GaitFileError(f"metrics lack {', '.join(missing)}")
@@ -178,19 +208,30 @@ class Gait:
         version = d.get("version")
         if version != VERSION:
             raise GaitFileError(
-                f"{source} is gait format version {version!r}; this planar_biped reads "
+                f"{source} is gait format version {_short(version)}; this planar_biped reads "
                 f"version {VERSION} (upgrade planar_biped or re-run the optimization)"
             )
         try:
             robot = d["robot"]
-            if not all(k in robot for k in ("name", "urdf", "urdf_sha256", "mass")):
-                raise GaitFileError(f"{source}: robot needs name, urdf, urdf_sha256 and mass")
+            if not isinstance(robot, dict) or not all(
+                k in robot for k in ("name", "urdf", "urdf_sha256", "mass")
+            ):
+                raise GaitFileError("robot needs name, urdf, urdf_sha256 and mass")
+            if not isinstance(d["converged"], bool):
+                raise GaitFileError(
+                    f"converged must be true or false, got {_short(d['converged'])}"
+                )
+            for key in ("metrics", "parameters"):
+                if not isinstance(d[key], dict):
+                    raise GaitFileError(f"{key} must be a JSON object")
+            if not isinstance(d.get("solver", {}), dict):
+                raise GaitFileError("solver must be a JSON object")
             return cls(
                 gait=d["gait"],
                 speed=d["speed"],
                 c_P=d["c_P"],
                 mu=d["mu"],
-                converged=bool(d["converged"]),
+                converged=d["converged"],
                 robot=robot,
                 metrics={k: float(v) for k, v in d["metrics"].items()},
                 parameters=d["parameters"],
@@ -199,7 +240,7 @@ class Gait:
             )
         except GaitFileError as exc:
             raise GaitFileError(f"{source}: {exc}") from None
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
             raise GaitFileError(f"{source} is malformed ({type(exc).__name__}: {exc})") from None
 
     def resolve_urdf(self, relative_to: Path | None = None) -> Path:
@@ -247,6 +288,6 @@ def load_gait(path: str | os.PathLike) -> Gait:
         raise GaitFileError(f"cannot read gait file {path}: {exc}") from None
     try:
         data = json.loads(text)
-    except json.JSONDecodeError as exc:
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, int digit limit, nesting
         raise GaitFileError(f"{path} is not valid JSON (truncated or corrupted?): {exc}") from None
     return Gait.from_dict(data, source=str(path))

@@ -38,6 +38,7 @@ from planar_biped.robot import Robot
 FORMAT = "planar_biped.sweep"
 VERSION = 1
 DEFAULT_SPEEDS = "1.5:2.5:0.1"
+MAX_SPEEDS = 1000  # a range giving more speeds is a typo (e.g. step 1e-12), not a study
 
 
 def parse_speeds(text: str) -> list[float]:
@@ -48,9 +49,13 @@ def parse_speeds(text: str) -> list[float]:
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
-            if step <= 0 or stop < start:
+            if not all(map(math.isfinite, parts)) or step <= 0 or stop < start:
                 raise ValueError
             n = math.floor((stop - start) / step + 1e-9) + 1
+            if n > MAX_SPEEDS:
+                raise BadInput(
+                    f"--speeds {text!r} gives {n} speeds; at most {MAX_SPEEDS} (use a larger step)"
+                )
             speeds = [round(start + k * step, 10) for k in range(n)]
         else:
             speeds = sorted({float(p) for p in text.split(",") if p.strip()})
@@ -302,14 +307,16 @@ def run_sweep(
 
     def record(task: Task, result: dict) -> None:
         point = by_key[(task.gait, task.speed)]
-        point.converged, point.reason = result["converged"], result["reason"]
         if result["gait"] is not None:
             gait = Gait.from_dict(result["gait"])
-            name = gait_file_name(task.gait, task.speed, gait.converged and point.converged)
+            name = gait_file_name(task.gait, task.speed, gait.converged and result["converged"])
             save_gait(gait, out / "gaits" / name)
             point.metrics, point.gait_file = gait.metrics, f"gaits/{name}"
-            if point.converged:
+            if result["converged"]:
                 done_gaits[(task.gait, task.speed)] = gait
+        # marked converged only once its file is on disk: a signal in save_gait leaves the
+        # point unconverged, never "converged" without metrics or file
+        point.converged, point.reason = result["converged"], result["reason"]
         _write_summary(out, points, robot, model, c_P, mu, speeds)
 
     executor = _Executor(jobs, scheduler)
@@ -334,7 +341,7 @@ def run_sweep(
             if chain and (g, i) not in busy:
                 submit(g, chain.pop(0), i)
 
-    interrupted = False
+    interrupted, signum = False, signal.SIGINT
     previous = signal.getsignal(signal.SIGTERM)
     if _in_main_thread():
         signal.signal(signal.SIGTERM, _raise_interrupt)
@@ -356,8 +363,9 @@ def run_sweep(
                 if chain is not None:
                     busy.discard((task.gait, chain))
                 advance(task.gait)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         interrupted = True
+        signum = getattr(stop, "signum", signal.SIGINT)
     finally:
         executor.close()
         if _in_main_thread():
@@ -372,7 +380,7 @@ def run_sweep(
             sweep_figures(out, points, done_gaits, transition_point, model)
     result = SweepResult(out, points, transition_point, reason, computed, reused, interrupted)
     if interrupted:
-        raise SweepInterrupted(result)
+        raise SweepInterrupted(result, signum)
     return result
 
 
@@ -382,8 +390,16 @@ def _in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _raise_interrupt(_signum, _frame) -> None:
-    raise KeyboardInterrupt
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C but remembered, so the exit status can say which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
+def _raise_interrupt(signum, _frame) -> None:
+    raise _Terminated(signum)
 
 
 def _progress_line(finished: int, total: int, task: Task, result: dict, by_key, started) -> str:
@@ -398,11 +414,15 @@ def _progress_line(finished: int, total: int, task: Task, result: dict, by_key, 
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM: the finished points are on disk; ``result`` says which."""
+    """Ctrl-C or SIGTERM: the finished points are on disk; ``result`` says which.
 
-    def __init__(self, result: SweepResult) -> None:
+    ``signum`` is the signal that stopped the sweep (SIGINT for Ctrl-C, or SIGTERM).
+    """
+
+    def __init__(self, result: SweepResult, signum: int = signal.SIGINT) -> None:
         super().__init__("sweep interrupted")
         self.result = result
+        self.signum = int(signum)
 
 
 def _write_summary(out: Path, points, robot: str, model: Robot, c_P, mu, speeds) -> None:

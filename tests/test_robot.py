@@ -98,7 +98,8 @@ def test_load_robot_by_shipped_name_and_path(human_urdf: Path) -> None:
     for r in (by_prefix, by_path, by_str):
         assert r.urdf_sha256 == by_name.urdf_sha256
         assert r.mass == pytest.approx(80.0, abs=1e-12)
-    assert by_name.urdf_path.resolve() == human_urdf.resolve()
+    # by name it is the copy shipped in the wheel (or the checkout's models/urdf): same bytes
+    assert by_name.urdf_path.read_bytes() == human_urdf.read_bytes()
 
 
 @pytest.mark.parametrize("name", shipped_robots())
