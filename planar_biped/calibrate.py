@@ -98,3 +98,44 @@ def calibrate(
         )
     message = f"calibrated: c_P = {c_P:.4g} gives {quantity} {f:.5f}"
     return Calibration(c_P, quantity, target, f, gait, evaluations, message)
+
+
+def transition_versus_cp(
+    directory,
+    *,
+    factors: tuple[float, ...] = (10**-0.5, 10**-0.25, 1.0, 10**0.25, 10**0.5),
+    speeds: list[float] | None = None,
+    robot: str = "human_five_link",
+    jobs: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict]:
+    """The walk-to-run transition speed for c_P over a decade around the default.
+
+    One resumable sweep per c_P in ``directory/cp_<value>``; returns, per c_P, the
+    transition {speed, cot} or None with the reason. Shows how much the conclusion depends
+    on the motor (DESIGN.md, c_P protocol).
+    """
+    from pathlib import Path
+
+    from planar_biped.optimize import DEFAULT_C_P
+    from planar_biped.sweep import parse_speeds, run_sweep
+
+    speeds = speeds or parse_speeds("1.0:2.6:0.2")
+    out = Path(directory)
+    rows = []
+    for factor in factors:
+        c_P = DEFAULT_C_P * factor
+        result = run_sweep(
+            out / f"cp_{c_P:.4g}",
+            speeds=speeds,
+            gaits=["walking", "running"],
+            robot=robot,
+            c_P=c_P,
+            jobs=jobs,
+            figures=False,
+            progress=progress,
+        )
+        rows.append(
+            {"c_P": c_P, "transition": result.transition, "reason": result.transition_reason}
+        )
+    return rows

@@ -145,14 +145,13 @@ def _optimize(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from planar_biped.gait import load_gait
-    from planar_biped.robot import Robot
+    from planar_biped.gait import load_gait, robot_of
     from planar_biped.simulate import simulate
 
     if not math.isfinite(args.perturb) or args.perturb < 0:
         raise BadInput(f"--perturb must be a non-negative number, got {args.perturb}")
     gait = load_gait(args.gait)
-    robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
+    robot = robot_of(gait, relative_to=Path(args.gait).parent)
 
     def progress(k: int, n: int, record) -> None:
         print(f"  simulated step {k}/{n}", file=sys.stderr, flush=True)
@@ -221,6 +220,40 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _transition_vs_cp(args: argparse.Namespace) -> int:
+    import io
+    import json
+    from pathlib import Path
+
+    from planar_biped.calibrate import transition_versus_cp
+    from planar_biped.files import atomic_write_bytes, atomic_write_text
+    from planar_biped.optimize import DEFAULT_C_P
+    from planar_biped.plots import transition_cp_figure
+    from planar_biped.sweep import parse_speeds
+
+    factors = tuple(float(f) for f in args.factors.split(","))
+    if not factors or any(f <= 0 for f in factors):
+        raise BadInput("--factors must be positive numbers, e.g. 0.316,1,3.16")
+    rows = transition_versus_cp(
+        args.out,
+        factors=factors,
+        speeds=parse_speeds(args.speeds),
+        robot=args.robot,
+        jobs=args.jobs,
+        progress=lambda line: print(line, file=sys.stderr),
+    )
+    out = Path(args.out)
+    atomic_write_text(out / "transition_vs_cp.json", json.dumps(rows, indent=1) + "\n")
+    buffer = io.BytesIO()
+    transition_cp_figure(rows, DEFAULT_C_P).savefig(buffer, format="png", dpi=120)
+    atomic_write_bytes(out / "transition_vs_cp.png", buffer.getvalue())
+    for r in rows:
+        t = r["transition"]
+        print(f"c_P {r['c_P']:.4g}: " + (f"transition {t['speed']:.3f} m/s" if t else r["reason"]))
+    print(f"wrote {out}/transition_vs_cp.png and .json")
+    return 0
+
+
 def _wait_until_interrupted() -> None:
     """Block until Ctrl-C (KeyboardInterrupt); the live viewer serves in the meantime."""
     import time
@@ -232,15 +265,14 @@ def _wait_until_interrupted() -> None:
 def _replay(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from planar_biped.gait import load_gait
-    from planar_biped.robot import Robot
+    from planar_biped.gait import load_gait, robot_of
 
     if args.steps < 1:
         raise BadInput(f"replay: --steps must be >= 1, got {args.steps}")
     if args.html is not None:
         _check_writable(args.html, "--html")
     gait = load_gait(args.gait)
-    robot = Robot(gait.resolve_urdf(relative_to=Path(args.gait).parent))
+    robot = robot_of(gait, relative_to=Path(args.gait).parent)
     from planar_biped import viz
 
     grf = not args.no_grf
@@ -342,6 +374,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
     p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     p.set_defaults(run=_calibrate)
+
+    p = sub.add_parser(
+        "transition-vs-cp", help="the transition speed for c_P over a decade around the default"
+    )
+    p.add_argument("--out", default="cp_study", help="output folder (resumable)")
+    p.add_argument("--speeds", default="1.0:2.6:0.2", help="start:stop:step [m/s]")
+    p.add_argument(
+        "--factors", default="0.316,0.562,1,1.78,3.16", help="multiples of the default c_P"
+    )
+    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    p.set_defaults(run=_transition_vs_cp)
 
     p = sub.add_parser("simulate", help="full-order closed-loop simulation of a gait file")
     p.add_argument("gait", help="gait file (JSON, planar_biped.gait)")

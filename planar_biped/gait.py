@@ -272,6 +272,14 @@ class Gait:
         return path
 
 
+def robot_of(gait: Gait, relative_to: Path | None = None):
+    """The gait's robot, its legs and feet named exactly as when it was computed."""
+    from planar_biped.robot import Robot, legs_mapping
+
+    traj = gait.trajectory
+    return Robot(gait.resolve_urdf(relative_to), mapping=legs_mapping(traj.legs, traj.feet))
+
+
 def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
     """Write a gait file atomically."""
     return atomic_write_text(path, json.dumps(gait.to_dict(), indent=1) + "\n")

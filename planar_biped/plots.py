@@ -143,6 +143,32 @@ def impact_figure(gaits: dict[str, Gait], robot: Robot) -> Figure:
     return fig
 
 
+def transition_cp_figure(rows: list[dict], default_c_P: float) -> Figure:
+    """The transition speed against c_P (log axis); speeds without a crossing are marked."""
+    fig = Figure(figsize=(6.0, 4.0), constrained_layout=True)
+    ax = fig.add_subplot()
+    found = [(r["c_P"], r["transition"]["speed"]) for r in rows if r["transition"]]
+    if found:
+        c, v = zip(*found, strict=True)
+        ax.semilogx(c, v, "o-", color="k", label="transition speed")
+    for r in rows:
+        if not r["transition"]:
+            ax.axvline(r["c_P"], color="0.7", ls=":", label=None)
+            ax.annotate(
+                "no crossing",
+                (r["c_P"], 0.02),
+                xycoords=("data", "axes fraction"),
+                rotation=90,
+                fontsize=8,
+            )
+    ax.axvline(default_c_P, color="tab:green", ls="--", label="default c_P (calibrated)")
+    ax.set_xlabel("motor loss coefficient c_P [W/(N m)^2]")
+    ax.set_ylabel("walk-to-run transition speed [m/s]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    return fig
+
+
 def sweep_figures(out: Path, points: dict, gaits: dict, transition, robot: Robot) -> list[Path]:
     """Write the figures of a sweep as PNG files; returns their paths."""
     from planar_biped.files import atomic_write_bytes

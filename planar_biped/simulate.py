@@ -29,7 +29,7 @@ from planar_biped.controller import (
     stance_control,
 )
 from planar_biped.errors import BadInput, ComputationFailed
-from planar_biped.gait import Gait
+from planar_biped.gait import Gait, robot_of
 from planar_biped.impact import running_touchdown, walking_impact
 from planar_biped.robot import Robot
 from planar_biped.zero_dynamics import phase_weights
@@ -276,7 +276,7 @@ def simulate(
     random reduced-state offset of norm ``perturbation``); then the Poincaré eigenvalues."""
     if steps < 1:
         raise BadInput(f"--steps must be at least 1, got {steps}")
-    robot = robot or Robot(gait.resolve_urdf())
+    robot = robot or robot_of(gait)
     sim = GaitSimulator(robot, gait, gains)
     traj = gait.trajectory
     z0 = GaitSimulator.reduced_state(traj.q[0], traj.v[0])

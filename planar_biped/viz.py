@@ -97,9 +97,9 @@ def steps_of(
             "cannot be replayed (need finite values and a positive duration)"
         )
     if robot is None:
-        from planar_biped.robot import Robot
+        from planar_biped.gait import robot_of
 
-        robot = Robot(gait.resolve_urdf())
+        robot = robot_of(gait)
     traj = gait.trajectory
     t_sample = traj.t - traj.t[0]
     stance_sample = traj.stance.astype(float)
@@ -442,9 +442,9 @@ def replay(
     if html is not None and (live or viewer is not None):
         raise BadInput("replay: give either html=<file> or live=True / viewer=..., not both")
     if robot is None:
-        from planar_biped.robot import Robot
+        from planar_biped.gait import robot_of
 
-        robot = Robot(gait.resolve_urdf())
+        robot = robot_of(gait)
     if not np.isfinite(grf_scale) or grf_scale <= 0.0:
         raise BadInput(f"grf_scale must be a positive number [m/N], got {grf_scale!r}")
     frames = steps_of(gait, steps, fps=fps, slowdown=slowdown, robot=robot)
