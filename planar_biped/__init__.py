@@ -13,13 +13,19 @@ from planar_biped.errors import (
     PlanarBipedError,
     RobotModelError,
 )
+from planar_biped.gait import Gait, load_gait, save_gait
+from planar_biped.optimize import DEFAULT_C_P, optimize_gait
 from planar_biped.robot import Leg, Robot, load_robot, shipped_robots
+from planar_biped.simulate import simulate
+from planar_biped.sweep import run_sweep
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "DEFAULT_C_P",
     "BadInput",
     "ComputationFailed",
+    "Gait",
     "GaitFileError",
     "Leg",
     "OptimizationFailed",
@@ -27,6 +33,11 @@ __all__ = [
     "Robot",
     "RobotModelError",
     "__version__",
+    "load_gait",
     "load_robot",
+    "optimize_gait",
+    "run_sweep",
+    "save_gait",
     "shipped_robots",
+    "simulate",
 ]
