@@ -280,7 +280,7 @@ def walking_gait(
     t = np.linspace(0.0, duration, FILE_SAMPLES)
     file = stance_samples(*args, ode, t)
     trajectory = _trajectory(robot, t, ["stance"] * FILE_SAMPLES, [file])
-    cot_quadrature = float(problem.outputs(solution.x, [speed, c_P, mu])[8])
+    cot_quadrature = problem.output_values(solution.x, speed, c_P, mu)["cot"]
     return _assemble(
         "walking",
         problem,
@@ -364,7 +364,7 @@ def running_gait(
     ]
     phase = ["stance" if flag else "flight" for flag in in_stance]
     trajectory = _trajectory(robot, t, phase, parts)
-    cot_quadrature = float(problem.outputs(solution.x, [speed, c_P, mu])[12])
+    cot_quadrature = problem.output_values(solution.x, speed, c_P, mu)["cot"]
     gait = _assemble(
         "running",
         problem,

@@ -22,8 +22,8 @@ import numpy as np
 
 from planar_biped.bezier import bezier, fit_bezier
 from planar_biped.evaluate import running_gait
-from planar_biped.gait import Gait
-from planar_biped.nlp import NLP, Solution
+from planar_biped.nlp import NLP
+from planar_biped.problem import GaitProblem
 from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
 from planar_biped.stance_phase import knee_bounds, stance_integrals, stance_terms
@@ -65,8 +65,11 @@ class RunningOrbit:
         }
 
 
-class RunningProblem:
+class RunningProblem(GaitProblem):
     """The running NLP for one robot and discretization; solve per speed."""
+
+    orbit_type = RunningOrbit
+    sample = staticmethod(running_gait)
 
     def __init__(
         self,
@@ -220,9 +223,9 @@ class RunningProblem:
         values = dict(values)
         values["slack"] = np.zeros((4, self.quadrature.size))
         values["slack_flight"] = np.zeros((4, self.flight_quadrature.size))
-        out = self.outputs(self.nlp.pack(values), [speed, 0.0, 0.8])
-        for key, index in (("slack", 10), ("slack_flight", 11)):
-            rate = np.nan_to_num(np.asarray(out[index]), nan=0.0)
+        out = self.output_values(self.nlp.pack(values), speed)
+        for key, name in (("slack", "stance_energy_rate"), ("slack_flight", "flight_energy_rate")):
+            rate = np.nan_to_num(out[name], nan=0.0)
             values[key] = np.maximum(rate, 0.0) + 1.0
         return self.nlp.pack(values)
 
@@ -284,45 +287,3 @@ class RunningProblem:
             "flight_duration": float(parameters["flight_duration"]),
         }
         return self._with_slack(values, speed)
-
-    # ---- solving ----------------------------------------------------------------------
-    def solve(
-        self,
-        speed: float,
-        *,
-        c_P: float,
-        mu: float = 0.8,
-        guess: np.ndarray | None = None,
-        multipliers: dict | None = None,
-    ) -> tuple[Solution, RunningOrbit]:
-        x0 = self.guess(speed) if guess is None else guess
-        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu}, multipliers)
-        out = self.outputs(solution.x, [speed, c_P, mu])
-        orbit = RunningOrbit(
-            alpha=np.asarray(out[0]),
-            theta_plus=float(out[1]),
-            theta_minus=float(out[2]),
-            theta_dot_minus=float(out[3]),
-            alpha_flight=np.asarray(out[4]),
-            flight_duration=float(out[5]),
-            L_plus=float(out[6]),
-            L_minus=float(out[7]),
-            L_com=float(out[8]),
-            delta=float(out[9]),
-        )
-        return solution, orbit
-
-    def optimize(
-        self,
-        speed: float,
-        *,
-        c_P: float,
-        mu: float = 0.8,
-        guess: np.ndarray | None = None,
-        multipliers: dict | None = None,
-        urdf_given: str | None = None,
-    ) -> Gait:
-        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers)
-        return running_gait(
-            self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
-        )

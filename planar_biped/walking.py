@@ -29,8 +29,8 @@ import numpy as np
 
 from planar_biped.bezier import bezier, fit_bezier
 from planar_biped.evaluate import walking_gait
-from planar_biped.gait import Gait
-from planar_biped.nlp import NLP, Solution
+from planar_biped.nlp import NLP
+from planar_biped.problem import GaitProblem
 from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
 from planar_biped.stance_phase import knee_bounds, stance_integrals, stance_terms
@@ -62,8 +62,11 @@ class WalkingOrbit:
         }
 
 
-class WalkingProblem:
+class WalkingProblem(GaitProblem):
     """The walking NLP for one robot, Bézier degree and quadrature size; solve per speed."""
+
+    orbit_type = WalkingOrbit
+    sample = staticmethod(walking_gait)
 
     def __init__(
         self,
@@ -173,7 +176,7 @@ class WalkingProblem:
             "theta_minus": theta_minus,
             "slack": np.zeros((4, self.quadrature.size)),
         }
-        rate = np.asarray(self.outputs(self.nlp.pack(values), [speed, 0.0, 0.8])[7])
+        rate = self.output_values(self.nlp.pack(values), speed)["energy_rate"]
         values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
         return self.nlp.pack(values)
 
@@ -218,41 +221,3 @@ class WalkingProblem:
             s = np.linspace(0, 1, 60)
             alpha = fit_bezier(bezier(alpha, s)[0], s, self.degree)
         return self._with_slack(alpha[:, 2:], float(parameters["theta_minus"]), speed)
-
-    def solve(
-        self,
-        speed: float,
-        *,
-        c_P: float,
-        mu: float = 0.8,
-        guess: np.ndarray | None = None,
-        multipliers: dict | None = None,
-    ) -> tuple[Solution, WalkingOrbit]:
-        """Run IPOPT at one speed [m/s]; returns the raw solution and its orbit parameters."""
-        x0 = self.guess(speed) if guess is None else guess
-        solution = self.nlp.solve(x0, {"speed": speed, "c_P": c_P, "mu": mu}, multipliers)
-        out = self.outputs(solution.x, [speed, c_P, mu])
-        orbit = WalkingOrbit(
-            alpha=np.asarray(out[0]),
-            theta_plus=float(out[1]),
-            theta_minus=float(out[2]),
-            L_minus=float(out[3]),
-            delta=float(out[4]),
-        )
-        return solution, orbit
-
-    def optimize(
-        self,
-        speed: float,
-        *,
-        c_P: float,
-        mu: float = 0.8,
-        guess: np.ndarray | None = None,
-        multipliers: dict | None = None,
-        urdf_given: str | None = None,
-    ) -> Gait:
-        """Solve and sample: the gait with its metrics and honest ``converged`` flag."""
-        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers)
-        return walking_gait(
-            self, orbit, solution, speed=speed, c_P=c_P, mu=mu, urdf_given=urdf_given
-        )

@@ -353,6 +353,7 @@ json_scalars = (
     st.none()
     | st.booleans()
     | st.integers()
+    | st.integers(-(10**400), 10**400)  # beyond the float range
     | st.floats(allow_nan=True, allow_infinity=True)
     | st.text(max_size=12)
 )
@@ -455,9 +456,11 @@ def deleted_keys(draw, doc: dict[str, Any]) -> tuple[dict[str, Any], str, str]:
 
 
 @st.composite
-def replaced_values(draw, doc: dict[str, Any]) -> dict[str, Any]:
-    """One value (a key of a section, or one sample of a trajectory array) of another type."""
+def replaced_values(draw, doc: dict[str, Any]) -> tuple[dict[str, Any], str]:
+    """One value (a key of a section, or one sample of a trajectory array) of another type;
+    and the section it was in ("samples" for an element of a trajectory array)."""
     mutated = copy.deepcopy(doc)
+    section = "samples"
     if draw(st.booleans()):
         section, key = draw(st.sampled_from(_keys(doc)))
         holder, index = _sections(mutated)[section], key
@@ -469,7 +472,7 @@ def replaced_values(draw, doc: dict[str, Any]) -> dict[str, Any]:
             holder, index = holder[index], draw(st.integers(0, len(holder[index]) - 1))
     old = _json_type(holder[index])
     holder[index] = draw(json_values.filter(lambda v: _json_type(v) != old))
-    return mutated
+    return mutated, section
 
 
 @given(data=st.data())
@@ -489,11 +492,15 @@ def test_a_deleted_key_gives_a_gait_file_error(
 def test_a_value_of_another_type_gives_a_gait_or_a_gait_file_error(
     data: st.DataObject, gait_doc: dict[str, Any], scratch: Path
 ) -> None:
-    """A value replaced by JSON of another type (NaN and inf too): a valid Gait or GaitFileError."""
-    mutated = data.draw(replaced_values(gait_doc))
+    """A value replaced by JSON of another type (NaN, inf, huge integers): a valid Gait or a
+    GaitFileError; and always the error for a top-level or trajectory field (their types are
+    fixed: "converged": "false" is not a converged gait)."""
+    mutated, section = data.draw(replaced_values(gait_doc))
     path = scratch / "replaced.json"
     path.write_text(json.dumps(mutated, allow_nan=True), encoding="utf-8")
-    load_or_clean_error(path)
+    gait = load_or_clean_error(path)
+    if section in ("top", "trajectory"):
+        assert gait is None, "a field of the wrong type was accepted"
 
 
 @given(data=st.data())
@@ -540,6 +547,28 @@ def test_pathological_json_gives_a_gait_file_error(scratch: Path) -> None:
         with pytest.raises(GaitFileError) as info:
             load_gait(path)
         assert_one_line(info.value)
+
+
+@pytest.mark.parametrize(
+    "section, key, value",
+    [
+        ("top", "speed", 10**400),
+        ("metrics", "cot", 10**400),
+        ("trajectory", "stance_leg", math.inf),
+        ("trajectory", "t", [10**400] * 2),
+    ],
+)
+def test_numbers_beyond_the_float_range_give_a_gait_file_error(
+    section: str, key: str, value: Any, gait_doc: dict[str, Any], scratch: Path
+) -> None:
+    """An integer of 401 digits (valid JSON) or Infinity where a float goes: GaitFileError."""
+    mutated = copy.deepcopy(gait_doc)
+    _sections(mutated)[section][key] = value
+    path = scratch / "huge.json"
+    path.write_text(json.dumps(mutated, allow_nan=True), encoding="utf-8")
+    with pytest.raises(GaitFileError) as info:
+        load_gait(path)
+    assert_one_line(info.value)
 
 
 SECTION_KEYS = {
