@@ -8,6 +8,7 @@ per robot, gait and discretization and reused (the symbolic graph takes about a 
 
 from __future__ import annotations
 
+import functools
 import math
 from functools import lru_cache
 
@@ -26,6 +27,8 @@ DEFAULT_C_P = 4.49e-3
 DEFAULT_MU = 0.8
 DEFAULT_DEGREE = 6
 DEFAULT_NODES = 30
+ANCHOR_SPEED = {"walking": 1.2, "running": 2.0}  # [m/s] where the default guesses converge
+MAX_CONTINUATION = 1.5  # [m/s] farthest a failed cold start is reached by continuation
 
 
 def check_inputs(speed: float, c_P: float, mu: float) -> None:
@@ -86,21 +89,17 @@ def optimize_gait(
     urdf = str(robot)
     resolve_urdf(urdf)  # a clear error before any work
     problem = problem_for(urdf, gait, degree, nodes)
-    guess, multipliers = None, None
+    solve = functools.partial(problem.optimize, c_P=c_P, mu=mu, urdf_given=urdf)
     if warm_start is not None and warm_start.gait == gait:
-        stored = warm_start.solver.get("warm_start") or {}
-        if len(stored.get("x", [])) == problem.nlp.size[0]:  # same NLP: the full point
-            guess, multipliers = np.asarray(stored["x"], dtype=float), stored
-        else:
-            guess = problem.guess_from(warm_start.parameters, speed)
-    result = problem.optimize(
-        speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers, urdf_given=urdf
-    )
-    if not result.converged and guess is not None:
-        # continuation failed: a cold start from the default guess before giving up
-        cold = problem.optimize(speed, c_P=c_P, mu=mu, guess=None, urdf_given=urdf)
-        if cold.converged or cold.metrics["cot"] < result.metrics["cot"]:
-            result = cold
+        result = solve(speed, **_warm_arguments(problem, warm_start, speed))
+        if not result.converged:  # the continuation failed: try a cold start too
+            result = _better(result, solve(speed))
+    else:
+        result = solve(speed)
+    if not result.converged:  # cold failed: continue from the speed the guess suits best
+        anchor = _anchor(problem, gait)
+        if abs(speed - anchor) <= MAX_CONTINUATION:
+            result = _better(result, _from_anchor(problem, anchor, speed, solve))
     if not result.converged:
         reasons = "; ".join(result.solver.get("reasons", [])) or result.solver.get("status")
         raise OptimizationFailed(
@@ -109,6 +108,38 @@ def optimize_gait(
             best=result,
         )
     return result
+
+
+def _warm_arguments(problem, warm_start: Gait, speed: float) -> dict:
+    """guess (and multipliers, when the NLP is the same) from a neighbouring gait."""
+    stored = warm_start.solver.get("warm_start") or {}
+    if len(stored.get("x", [])) == problem.nlp.size[0]:  # same NLP: the full point
+        return {"guess": np.asarray(stored["x"], dtype=float), "multipliers": stored}
+    return {"guess": problem.guess_from(warm_start.parameters, speed)}
+
+
+def _better(a: Gait, b: Gait) -> Gait:
+    """The converged one, else the cheaper best point."""
+    if a.converged != b.converged:
+        return a if a.converged else b
+    return a if a.metrics["cot"] <= b.metrics["cot"] else b
+
+
+def _anchor(problem, gait: str) -> float:
+    """The speed [m/s] where the default guess converges, Froude-scaled to the leg length."""
+    thigh, shank = problem.robot.segment_lengths()[0]
+    return ANCHOR_SPEED[gait] * math.sqrt((thigh + shank) / 0.954)
+
+
+def _from_anchor(problem, anchor: float, speed: float, solve) -> Gait:
+    """Continuation in speed from the anchor to ``speed`` in steps of at most 0.2 m/s."""
+    steps = max(1, math.ceil(abs(speed - anchor) / 0.2))
+    current = solve(anchor)
+    for v in np.linspace(anchor, speed, steps + 1)[1:]:
+        if not current.converged:
+            break
+        current = solve(float(v), **_warm_arguments(problem, current, float(v)))
+    return current
 
 
 __all__ = ["DEFAULT_C_P", "DEFAULT_MU", "check_inputs", "optimize_gait", "problem_for"]
