@@ -294,6 +294,19 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _model_options(p: argparse.ArgumentParser) -> None:
+    """--robot, --map, --cp and --mu: the robot and the physics of a gait."""
+    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
+    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
+    p.add_argument(
+        "--cp",
+        type=float,
+        default=None,
+        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)",
+    )
+    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="planar-biped",
@@ -326,15 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("optimize", help="optimal walking or running gait at one speed")
     p.add_argument("gait", choices=["walking", "running"])
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
-    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
-    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
-    p.add_argument(
-        "--cp",
-        type=float,
-        default=None,
-        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)",
-    )
-    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+    _model_options(p)
     p.add_argument("--degree", type=int, default=6, help="stance Bézier degree (default 6)")
     p.add_argument("--nodes", type=int, default=30, help="quadrature nodes (default 30)")
     p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
@@ -344,15 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="the walk-to-run transition study over a speed range")
     p.add_argument("--speeds", default="1.5:2.5:0.1", help="start:stop:step [m/s] or a list")
     p.add_argument("--gaits", default="walking,running", help="comma-separated gaits")
-    p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
-    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
-    p.add_argument(
-        "--cp",
-        type=float,
-        default=None,
-        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated)",
-    )
-    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+    _model_options(p)
     p.add_argument("--out", default="sweep_out", help="output folder (default sweep_out)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
     p.add_argument(

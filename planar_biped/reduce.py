@@ -49,6 +49,7 @@ import pinocchio as pin
 
 from planar_biped.errors import BadInput, RobotModelError
 from planar_biped.files import atomic_write_text
+from planar_biped.robot import joint_axis
 
 __all__ = [
     "HUMANOIDS",
@@ -231,15 +232,6 @@ def reduced_model(mounted: pin.Model, kept: Sequence[str]) -> pin.Model:
     return pin.buildReducedModel(mounted, lock, pin.neutral(mounted))
 
 
-def _joint_axis_local(joint: pin.JointModel) -> np.ndarray | None:
-    kind = joint.shortname()
-    if kind in ("JointModelRX", "JointModelRY", "JointModelRZ"):
-        return np.eye(3)["XYZ".index(kind[-1])]
-    if kind == "JointModelRevoluteUnaligned":
-        return np.asarray(joint.extract().axis, dtype=float)
-    return None
-
-
 def _check_names(full: pin.Model, label: str, option: str, names: Sequence[str]) -> None:
     known = [full.names[j] for j in range(1, full.njoints)]
     for name in names:
@@ -370,7 +362,7 @@ def _reduce(
         if h not in _ancestors(full, k):
             raise RobotModelError(f"{label}: knee {knee!r} is not below hip {hip!r} in the tree")
         for j in (h, k):
-            if full.joints[j].nv != 1 or _joint_axis_local(full.joints[j]) is None:
+            if full.joints[j].nv != 1 or joint_axis(full.joints[j]) is None:
                 raise RobotModelError(
                     f"{label}: joint {full.names[j]!r} is "
                     f"{full.joints[j].shortname().replace('JointModel', '')}; hips and knees "
@@ -387,7 +379,7 @@ def _reduce(
     pin.framesForwardKinematics(red, data, pin.neutral(red))
     pitch = red.getJointId(BASE_JOINTS[2])
     for j in range(pitch + 1, red.njoints):
-        axis = data.oMi[j].rotation @ _joint_axis_local(red.joints[j])
+        axis = data.oMi[j].rotation @ joint_axis(red.joints[j])
         if not np.allclose(np.abs(axis), [0.0, 1.0, 0.0], atol=1e-9):
             looks_y_up = abs(axis[2]) > 1 - 1e-9
             hint = (
@@ -637,7 +629,7 @@ def planar_urdf(reduced: ReducedHumanoid, name: str) -> str:
             if j == knee:
                 offset[1] = 0.0  # lateral offsets only at the hips (display)
             child = link_name(_segment_link(red, j, masses))
-            axis = data.oMi[j].rotation @ _joint_axis_local(red.joints[j])
+            axis = data.oMi[j].rotation @ joint_axis(red.joints[j])
             joint = ET.SubElement(robot, "joint", name=red.names[j], type="revolute")
             ET.SubElement(joint, "parent", link=parent)
             ET.SubElement(joint, "child", link=child)

@@ -100,7 +100,7 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> Path:
     return shipped_urdf_dir() / f"{matches[0]}.urdf"
 
 
-def _joint_axis(joint: pin.JointModel) -> np.ndarray | None:
+def joint_axis(joint: pin.JointModel) -> np.ndarray | None:
     """The rotation axis (joint frame) of a 1-DOF revolute joint, else None."""
     kind = joint.shortname()
     if kind in ("JointModelRX", "JointModelRY", "JointModelRZ"):
@@ -319,7 +319,7 @@ def _check_joints(model: pin.Model, joints: list[int]) -> dict[int, float]:
     signs: dict[int, float] = {}
     for j in joints:
         jm = model.joints[j]
-        axis = _joint_axis(jm)
+        axis = joint_axis(jm)
         if axis is None:
             kind = jm.shortname().replace("JointModel", "")
             continuous = "Unbounded" in kind or kind in ("RUBX", "RUBY", "RUBZ")
