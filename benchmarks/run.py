@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -24,7 +25,6 @@ import numpy as np
 from scipy.optimize import minimize
 
 from planar_biped.optimize import DEFAULT_C_P, optimize_gait, problem_for
-from planar_biped.sweep import parse_speeds, run_sweep
 
 TARGETS = {  # issue 8, on a 2-core machine
     "walking_cold": 1.0,
@@ -64,7 +64,7 @@ def optimizer_figures(results: dict) -> None:
 def hot_path(results: dict) -> None:
     problem = problem_for("human_five_link", "walking")
     nlp = problem.nlp
-    p = ca.vertcat(*nlp._params)
+    p = nlp.p
     fg = ca.Function("fg", [nlp.x, p], [nlp.objective, ca.gradient(nlp.objective, nlp.x)])
     x0 = problem.guess(2.0)
     params = np.array([2.0, DEFAULT_C_P, 0.8])
@@ -80,11 +80,11 @@ def baseline(results: dict, budget: float) -> None:
     """SLSQP with finite differences on the same NLP (objective and constraints only)."""
     problem = problem_for("human_five_link", "walking")
     nlp = problem.nlp
-    p = ca.vertcat(*nlp._params)
+    p = nlp.p
     f = ca.Function("f", [nlp.x, p], [nlp.objective])
     g = ca.Function("g", [nlp.x, p], [nlp.g])
     params = np.array([2.0, DEFAULT_C_P, 0.8])
-    lo, hi = nlp._g_lo, nlp._g_hi
+    x_lo, x_hi, lo, hi = nlp.bounds
     eq = np.isclose(lo, hi)
 
     def fun(x):
@@ -98,8 +98,8 @@ def baseline(results: dict, budget: float) -> None:
         {"type": "ineq", "fun": lambda x: np.concatenate(
             [(g_all(x) - lo)[~eq & np.isfinite(lo)], (hi - g_all(x))[~eq & np.isfinite(hi)]])},
     ]  # fmt: skip
-    bounds = list(zip(np.where(np.isfinite(nlp._x_lo), nlp._x_lo, None),
-                      np.where(np.isfinite(nlp._x_hi), nlp._x_hi, None), strict=True))  # fmt: skip
+    bounds = list(zip(np.where(np.isfinite(x_lo), x_lo, None),
+                      np.where(np.isfinite(x_hi), x_hi, None), strict=True))  # fmt: skip
     start = time.perf_counter()
     iterations = [0]
 
@@ -108,7 +108,7 @@ def baseline(results: dict, budget: float) -> None:
         if time.perf_counter() - start > budget:
             raise StopIteration
 
-    x0 = np.clip(problem.guess(2.0), nlp._x_lo, nlp._x_hi)
+    x0 = np.clip(problem.guess(2.0), x_lo, x_hi)
     try:
         out = minimize(fun, x0, method="SLSQP", bounds=bounds, constraints=constraints,
                        callback=callback, options={"maxiter": 500, "ftol": 1e-8})  # fmt: skip
@@ -128,12 +128,13 @@ def baseline(results: dict, budget: float) -> None:
 
 
 def sweep_figures(results: dict) -> None:
+    """The default sweep as a user runs it: a fresh process (NLPs built inside it)."""
     for jobs in (1, 2):
         folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
+        command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out", folder,
+                   "--jobs", str(jobs)]  # fmt: skip
         try:
-            _, t = timed(lambda f=folder, j=jobs: run_sweep(
-                f, speeds=parse_speeds("1.5:2.5:0.1"), gaits=["walking", "running"], jobs=j,
-                figures=False, progress=lambda _line: None))  # fmt: skip
+            _, t = timed(lambda c=command: subprocess.run(c, check=True, capture_output=True))
         finally:
             shutil.rmtree(folder, ignore_errors=True)
         results[f"sweep_{jobs}_jobs"] = t

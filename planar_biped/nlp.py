@@ -109,6 +109,16 @@ class NLP:
         return ca.vertcat(*self._vars)
 
     @property
+    def p(self) -> ca.SX:
+        """The parameters (speed, c_P, mu, ...) as one vector, in declaration order."""
+        return ca.vertcat(*self._params)
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(x lower, x upper, g lower, g upper) after :meth:`build`."""
+        return self._x_lo, self._x_hi, self._g_lo, self._g_hi
+
+    @property
     def g(self) -> ca.SX:
         return ca.vertcat(*self._g)
 

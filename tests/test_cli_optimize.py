@@ -48,6 +48,7 @@ BAD_INPUTS = {
     "unknown option": (["--speed", "2.0", "--bogus"], "--bogus"),
 }
 
+
 @pytest.mark.parametrize("case", list(BAD_INPUTS))
 def test_bad_input_exits_2_with_a_message_and_no_file(tmp_path, capsys, case):
     """Bad input: exit 2, an error line naming the option, no traceback, nothing written."""

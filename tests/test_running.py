@@ -137,7 +137,7 @@ def test_running_nlp_gradients_match_finite_differences(gait) -> None:
     problem = problem_for("human_five_link", "running")
     nlp = problem.nlp
     x_sym = nlp.x
-    p_sym = ca.vertcat(*nlp._params)
+    p_sym = nlp.p
     f = ca.Function("f", [x_sym, p_sym], [nlp.objective, ca.gradient(nlp.objective, x_sym)])
     g = ca.Function("g", [x_sym, p_sym], [nlp.g, ca.jacobian(nlp.g, x_sym)])
     x0 = problem.guess_from(gait.parameters, gait.speed)
