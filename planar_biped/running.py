@@ -229,12 +229,24 @@ class RunningProblem(GaitProblem):
             values[key] = np.maximum(rate, 0.0) + 1.0
         return self.nlp.pack(values)
 
-    def guess(self, speed: float) -> np.ndarray:
-        """A symmetric running-like motion: bent stance knee, scissoring legs in flight."""
+    def guess(
+        self,
+        speed: float,
+        *,
+        pitch: float = 0.15,
+        knee_stance: float = 0.55,
+        knee_back: float = 0.7,
+        flight: float = 0.05,
+        rate: float = 1.0,
+    ) -> np.ndarray:
+        """A symmetric running-like motion: bent stance knee, scissoring legs in flight.
+
+        Trunk ``pitch`` [rad], stance and rear knee flexion [rad], ``flight`` duration [s],
+        and theta_dot at lift-off ``rate`` times speed / leg length.
+        """
         thigh, shank = self.robot.segment_lengths()[0]
         leg = thigh + shank
         phi = 0.2 * leg / 0.954 + 0.03 * (speed - 2.0)
-        pitch, knee_stance, knee_back = 0.15, 0.35, 0.7
         s = np.linspace(0, 1, 60)
 
         def joints(angle0, knee0, angle1, knee1):
@@ -262,9 +274,9 @@ class RunningProblem(GaitProblem):
             "alpha": alpha[:, 2:],
             "theta_plus": -phi,
             "theta_minus": phi,
-            "theta_dot_minus": speed / leg,
+            "theta_dot_minus": rate * speed / leg,
             "alpha_flight": np.column_stack([alpha_f2, touchdown]),
-            "flight_duration": 0.05,
+            "flight_duration": flight,
         }
         return self._with_slack(values, speed)
 
