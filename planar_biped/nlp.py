@@ -68,7 +68,6 @@ class NLP:
         self._g_lower: list[np.ndarray] = []
         self._g_upper: list[np.ndarray] = []
         self.objective: ca.SX | None = None
-        self._solver = None
 
     def variable(self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf):
         """A (rows x cols) decision variable with elementwise bounds."""
@@ -149,10 +148,11 @@ class NLP:
         )
 
     def build(self, options: dict | None = None) -> None:
-        """Create IPOPT for cold starts; the warm-start solver is created on first use."""
+        """Fix the bounds and IPOPT options; the cold- and warm-start solvers are created on
+        first use (a sweep worker that only continues never builds the cold one)."""
         self._options = options or {}
-        self._solver = self._ipopt(COLD)
-        self._warm_solver = None
+        self._solvers: dict[str, ca.Function] = {}
+        self._fg = None
         self._g_lo = np.concatenate(self._g_lower)
         self._g_hi = np.concatenate(self._g_upper)
         self._x_lo = np.concatenate([b.lower for b in self._blocks])
@@ -176,11 +176,17 @@ class NLP:
             **mode,
         }
         opts.update(self._options)
-        # common subexpression elimination: the nodes repeat kinematics and inertia terms;
-        # merging them shrinks the objective/constraint graph and its derivatives by ~30 %
-        fg = ca.cse(ca.vertcat(self.objective, self.g))
-        problem = {"x": self.x, "f": fg[0], "g": fg[1:], "p": self.p}
+        if self._fg is None:
+            # common subexpression elimination: the nodes repeat kinematics and inertia
+            # terms; merging them shrinks the graph and its derivatives by ~30 %
+            self._fg = ca.cse(ca.vertcat(self.objective, self.g))
+        problem = {"x": self.x, "f": self._fg[0], "g": self._fg[1:], "p": self.p}
         return ca.nlpsol("gait", "ipopt", problem, opts)
+
+    def _solver_for(self, kind: str) -> ca.Function:
+        if kind not in self._solvers:
+            self._solvers[kind] = self._ipopt(COLD if kind == "cold" else WARM)
+        return self._solvers[kind]
 
     def solve(
         self, guess: np.ndarray, params: dict[str, float], multipliers: dict | None = None
@@ -188,18 +194,17 @@ class NLP:
         """Run IPOPT from ``guess``; with ``multipliers`` ({"lam_x", "lam_g"} of a neighbouring
         solution) a warm start: small initial barrier, the multipliers kept (2-3x fewer
         iterations along a speed continuation)."""
-        if self._solver is None:
+        if not hasattr(self, "_solvers"):
             self.build()
         p = np.array([params[n] for n in self._param_names], dtype=float)
         x0 = np.clip(guess, self._x_lo, self._x_hi)
         args = {"x0": x0, "p": p, "lbx": self._x_lo, "ubx": self._x_hi, "lbg": self._g_lo,
                 "ubg": self._g_hi}  # fmt: skip
-        solver = self._solver
         n_x, n_g = len(x0), len(self._g_lo)
-        if multipliers and len(multipliers["lam_x"]) == n_x and len(multipliers["lam_g"]) == n_g:
-            if self._warm_solver is None:
-                self._warm_solver = self._ipopt(WARM)
-            solver = self._warm_solver
+        warm = bool(multipliers) and len(multipliers["lam_x"]) == n_x
+        warm = warm and len(multipliers["lam_g"]) == n_g
+        solver = self._solver_for("warm" if warm else "cold")
+        if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()
         result = solver(**args)

@@ -138,7 +138,7 @@ class _Executor:
             import multiprocessing
 
             self._pool = cf.ProcessPoolExecutor(
-                max_workers=jobs, mp_context=multiprocessing.get_context("spawn")
+                max_workers=jobs, mp_context=multiprocessing.get_context("forkserver")
             )
 
     def submit(self, fn: Callable, arg: Any):
