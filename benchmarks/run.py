@@ -48,7 +48,8 @@ def timed(fn):
 
 def optimizer_figures(results: dict) -> None:
     for gait in ("walking", "running"):
-        problem_for("human_five_link", gait)  # build once (not part of the solve time)
+        problem_for("human_five_link", gait)  # build the NLP once (not part of the times)
+        optimize_gait(gait, 1.9)  # ... and its cold-start IPOPT instance
         cold, t_cold = timed(lambda g=gait: optimize_gait(g, 2.0))
         warm_ref = optimize_gait(gait, 2.1)
         optimize_gait(gait, 2.0, warm_start=warm_ref)  # builds the warm-start solver once
