@@ -58,11 +58,12 @@ def cot_figure(points: dict, transition: dict | None) -> Figure:
             ax.axvline(speed, color=COLORS.get(gait), alpha=0.15, lw=4)
     if transition:
         ax.axvline(transition["speed"], color="k", ls="--", lw=1)
-        ax.annotate(
-            f"transition {transition['speed']:.2f} m/s",
-            (transition["speed"], transition["cot"]),
-            xytext=(12, -40),
-            textcoords="offset points",
+        ax.text(
+            transition["speed"],
+            0.5,
+            f" transition {transition['speed']:.2f} m/s",
+            transform=ax.get_xaxis_transform(),
+            va="center",
         )
     ax.set_xlabel("average speed [m/s]")
     ax.set_ylabel("cost of transport cot [-]")
