@@ -17,7 +17,7 @@ import numpy as np
 INTERRUPTED = "NonIpopt_Exception_Thrown"
 COLD = {"ipopt.mu_strategy": "adaptive"}
 WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
-    "ipopt.mu_strategy": "monotone",
+    "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-4,
     "ipopt.warm_start_init_point": "yes",
     "ipopt.warm_start_bound_push": 1e-9,
