@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from planar_biped.zero_dynamics import FlightZeroDynamics, StanceZeroDynamics
 
 FILE_SAMPLES = 301
+MIN_FLIGHT_SAMPLES = 50
 DENSE_SAMPLES = 4001
 FORCE_TOLERANCE = 1e-4  # [m g] ground force and friction cone
 HEIGHT_TOLERANCE = 1e-4  # [m] a foot below the ground
@@ -354,15 +355,17 @@ def running_gait(
         reasons.append(f"dense check: a foot {-lowest:.3g} m below the ground in flight")
     if abs(flight["swing"][-1, 1]) > HEIGHT_TOLERANCE:
         reasons.append("dense check: foot 1 is not on the ground at touchdown")
-    t = np.linspace(0.0, duration, FILE_SAMPLES)
-    in_stance = t <= T_s
-    t_in_stance = t[in_stance]
-    t_in_stance[-1] = min(t_in_stance[-1], T_s)
+    # each phase sampled uniformly, stance up to lift-off, flight with at least
+    # MIN_FLIGHT_SAMPLES samples after it (a short flight still resolves its derivatives)
+    n_flight = max(MIN_FLIGHT_SAMPLES, round(FILE_SAMPLES * T_f / duration))
+    t_stance_file = np.linspace(0.0, T_s, FILE_SAMPLES - n_flight)
+    s_flight_file = np.linspace(0.0, 1.0, n_flight + 1)[1:]
     parts = [
-        stance_samples(*args, ode, t_in_stance),
-        flight_samples(fz, orbit, q_lo, com0, vcom0, (t[~in_stance] - T_s) / T_f),
+        stance_samples(*args, ode, t_stance_file),
+        flight_samples(fz, orbit, q_lo, com0, vcom0, s_flight_file),
     ]
-    phase = ["stance" if flag else "flight" for flag in in_stance]
+    t = np.concatenate([t_stance_file, T_s + T_f * s_flight_file])
+    phase = ["stance"] * len(t_stance_file) + ["flight"] * n_flight
     trajectory = _trajectory(robot, t, phase, parts)
     cot_quadrature = problem.output_values(solution.x, speed, c_P, mu)["cot"]
     gait = _assemble(

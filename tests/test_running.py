@@ -169,3 +169,12 @@ def test_running_file_is_json_with_phases(gait, tmp_path: Path) -> None:
     assert all(p == "flight" for p in phase[first_flight:])
     m = doc["metrics"]
     assert m["stance_duration"] + m["flight_duration"] == pytest.approx(m["step_duration"])
+
+
+def test_rabbit_runs_at_1_5_m_s_and_its_file_passes_the_check(tmp_path: Path) -> None:
+    """RABBIT (32 kg) has a converged running gait with a flight phase at 1.5 m/s."""
+    rabbit = optimal_gait("running", 1.5, "rabbit")
+    assert rabbit.converged and rabbit.metrics["flight_duration"] > 0.01
+    path = tmp_path / "rabbit_running.json"
+    save_gait(rabbit, path)
+    assert check_gait_file(path) == []
