@@ -186,6 +186,7 @@ def _sweep(args: argparse.Namespace) -> int:
             mu=args.mu,
             jobs=args.jobs,
             scheduler=args.scheduler,
+            cold_starts=args.cold_starts,
         )
     except SweepInterrupted as stop:
         done = sum(p.converged for pts in stop.result.points.values() for p in pts)
@@ -356,6 +357,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduler",
         metavar="ADDRESS",
         help="run on an existing Dask cluster (e.g. tcp://host:8786)",
+    )
+    p.add_argument(
+        "--cold-starts",
+        action="store_true",
+        help="also solve every speed from the default guess and keep the cheaper gait",
     )
     p.set_defaults(run=_sweep)
 

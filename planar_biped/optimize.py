@@ -75,13 +75,15 @@ def optimize_gait(
     degree: int = DEFAULT_DEGREE,
     nodes: int = DEFAULT_NODES,
     warm_start: Gait | None = None,
+    also_cold: bool = False,
 ) -> Gait:
     """The minimum cost-of-transport gait at an average speed [m/s].
 
     ``robot`` is a URDF path or a shipped name; ``c_P`` [W/(N m)^2] the motor loss
     coefficient; ``mu`` the friction coefficient; ``warm_start`` a neighbouring solution of
-    the same gait and robot (continuation). Raises OptimizationFailed (with ``.best``) when
-    the solver does not converge or the dense feasibility check fails.
+    the same gait and robot (continuation); ``also_cold`` also solves from the default guess
+    and keeps the cheaper converged gait (local optima). Raises OptimizationFailed (with
+    ``.best``) when the solver does not converge or the dense feasibility check fails.
     """
     if gait not in GAITS:
         raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
@@ -92,7 +94,7 @@ def optimize_gait(
     solve = functools.partial(problem.optimize, c_P=c_P, mu=mu, urdf_given=urdf)
     if warm_start is not None and warm_start.gait == gait:
         result = solve(speed, **_warm_arguments(problem, warm_start, speed))
-        if not result.converged:  # the continuation failed: try a cold start too
+        if also_cold or not result.converged:  # a cold start too
             result = _better(result, solve(speed))
     else:
         result = solve(speed)

@@ -87,6 +87,7 @@ class Task:
     c_P: float
     mu: float
     warm: dict | None = None  # a neighbour's gait file contents (continuation)
+    also_cold: bool = False  # also start from the default guess, keep the cheaper gait
 
 
 def run_task(task: Task) -> dict[str, Any]:
@@ -95,7 +96,13 @@ def run_task(task: Task) -> dict[str, Any]:
     warm = Gait.from_dict(task.warm) if task.warm else None
     try:
         gait = optimize_gait(
-            task.gait, task.speed, robot=task.robot, c_P=task.c_P, mu=task.mu, warm_start=warm
+            task.gait,
+            task.speed,
+            robot=task.robot,
+            c_P=task.c_P,
+            mu=task.mu,
+            warm_start=warm,
+            also_cold=task.also_cold,
         )
         result = {"converged": True, "gait": gait.to_dict(), "reason": ""}
     except OptimizationFailed as exc:
@@ -274,9 +281,15 @@ def run_sweep(
     jobs: int = 1,
     scheduler: str | None = None,
     figures: bool = True,
+    cold_starts: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> SweepResult:
-    """Run (or resume) the sweep into ``directory``; see the module docstring."""
+    """Run (or resume) the sweep into ``directory``; see the module docstring.
+
+    ``cold_starts``: every point is also solved from the default initial guess and the
+    cheaper converged gait kept (continuation can settle in a slightly worse local optimum;
+    about twice the work).
+    """
     if jobs < 1:
         raise BadInput(f"--jobs must be at least 1, got {jobs}")
     for v in speeds:
@@ -328,7 +341,7 @@ def run_sweep(
     def submit(g: str, v: float, chain: int | None) -> None:
         done = [u for u in speeds if (g, u) in done_gaits]
         warm = done_gaits[(g, min(done, key=lambda u: abs(u - v)))] if done else None
-        task = Task(g, v, robot, c_P, mu, warm.to_dict() if warm else None)
+        task = Task(g, v, robot, c_P, mu, warm.to_dict() if warm else None, cold_starts)
         pending[executor.submit(run_task, task)] = (task, chain)
         if chain is not None:
             busy.add((g, chain))
