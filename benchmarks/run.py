@@ -150,7 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     optimizer_figures(results)
     hot_path(results)
-    baseline(results, budget=10.0 if args.quick else 120.0)
+    baseline(results, budget=6.0 if args.quick else 120.0)
+    if args.quick:  # a time-limited baseline only bounds the speed-up from below
+        results.pop("speedup")
     if not args.quick:
         sweep_figures(results)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
