@@ -16,6 +16,9 @@ import numpy as np
 
 from planar_biped.gait import Gait
 from planar_biped.nlp import NLP, Solution
+from planar_biped.quadrature import gauss_legendre
+from planar_biped.robot import Robot
+from planar_biped.zero_dynamics import RobotFunctions, StanceZeroDynamics
 
 
 class GaitProblem:
@@ -24,6 +27,16 @@ class GaitProblem:
     orbit_type: ClassVar[type]
     sample: ClassVar[Callable[..., Gait]]
     nlp: NLP
+
+    def __init__(
+        self, robot: Robot, *, degree: int, nodes: int, functions: RobotFunctions | None
+    ) -> None:
+        """The stance-phase parts both gaits share: the zero dynamics and the quadrature."""
+        self.robot = robot
+        self.degree = degree
+        self.functions = functions or RobotFunctions(robot)
+        self.zd = StanceZeroDynamics(self.functions, degree)
+        self.quadrature = gauss_legendre(nodes)
 
     def guess(self, speed: float) -> np.ndarray:
         raise NotImplementedError

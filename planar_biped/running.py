@@ -27,7 +27,7 @@ from planar_biped.problem import GaitProblem
 from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
 from planar_biped.stance_phase import knee_bounds, stance_integrals, stance_terms
-from planar_biped.zero_dynamics import FlightZeroDynamics, RobotFunctions, StanceZeroDynamics
+from planar_biped.zero_dynamics import FlightZeroDynamics, RobotFunctions
 
 SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-stance, shaped 4 s (1 - s)
 MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
@@ -83,15 +83,11 @@ class RunningProblem(GaitProblem):
     ) -> None:
         if flight_degree < 3:
             raise ValueError("flight Bézier degree must be at least 3")
-        self.robot = robot
-        self.degree = degree
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
         self.flight_degree = flight_degree
         self.swing_clearance = SWING_CLEARANCE
         self.min_flight = MIN_FLIGHT
-        self.functions = functions or RobotFunctions(robot)
-        self.zd = StanceZeroDynamics(self.functions, degree)
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
-        self.quadrature = gauss_legendre(nodes)
         self.flight_quadrature = gauss_legendre(flight_nodes)
         self._build()
 

@@ -31,10 +31,9 @@ from planar_biped.bezier import bezier, fit_bezier
 from planar_biped.evaluate import walking_gait
 from planar_biped.nlp import NLP
 from planar_biped.problem import GaitProblem
-from planar_biped.quadrature import gauss_legendre
 from planar_biped.robot import Robot
 from planar_biped.stance_phase import knee_bounds, stance_integrals, stance_terms
-from planar_biped.zero_dynamics import RobotFunctions, StanceZeroDynamics
+from planar_biped.zero_dynamics import RobotFunctions
 
 SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-step, shaped 4 s (1 - s)
 MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
@@ -76,12 +75,8 @@ class WalkingProblem(GaitProblem):
         nodes: int = 30,
         functions: RobotFunctions | None = None,
     ) -> None:
-        self.robot = robot
-        self.degree = degree
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
         self.swing_clearance = SWING_CLEARANCE
-        self.functions = functions or RobotFunctions(robot)
-        self.zd = StanceZeroDynamics(self.functions, degree)
-        self.quadrature = gauss_legendre(nodes)
         self._build()
 
     def _build(self) -> None:

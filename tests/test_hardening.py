@@ -34,6 +34,7 @@ from conftest import HUMAN_URDF
 from gait_cache import optimal_gait
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_cli_check_robot import PENDULUM
 
 from planar_biped.cli import main
 from planar_biped.errors import GaitFileError
@@ -43,23 +44,6 @@ from planar_biped.sweep import SweepInterrupted, SweepResult, run_sweep
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "planar_biped"
 ERROR_PREFIX = "planar-biped: error: "
-
-PENDULUM = """<?xml version="1.0"?>
-<robot name="pendulum">
-  <link name="base">
-    <inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>
-    </inertial>
-  </link>
-  <joint name="swing" type="revolute">
-    <parent link="base"/><child link="bob"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="10" velocity="10"/>
-  </joint>
-  <link name="bob">
-    <inertial><origin xyz="0 0 -1"/><mass value="1"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-</robot>
-"""
 
 
 @pytest.fixture(autouse=True)
