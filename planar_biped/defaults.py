@@ -22,6 +22,8 @@ DEFAULT_ROBOT = "human_five_link"
 SWEEP_STARTS = 3  # multi-start initial guesses per sweep point (the continuation is one of them)
 
 # ---- constraints of the gait NLPs (walking and running alike) ---------------------------
+# The guards below the clearance are the human's values; a robot of another size gets them
+# Froude-scaled (model.scales); the clearance and the shortest flight are physical settings.
 SWING_CLEARANCE = 0.02  # [m] swing-foot clearance at mid-step (profile: gaits.stance.clearance)
 MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot mass
 MIN_LIFTOFF_SPEED = 0.01  # [m/s] upward speed of the released foot just after a walking impact
@@ -32,8 +34,10 @@ MIN_STEP = 0.05  # [m] shortest step
 
 # ---- scales -------------------------------------------------------------------------------
 HUMAN_LEG_LENGTH = 0.954  # [m] hip height of the 80 kg / 1.8 m model (Froude scaling of guesses)
+HUMAN_MASS = 80.0  # [kg] of the same model: the NLPs' reference units (model.scales)
 ANCHOR_SPEED = {"walking": 1.2, "running": 2.0}  # [m/s] where the default guesses converge
-MAX_CONTINUATION = 1.5  # [m/s] farthest a failed cold start is reached by continuation
+MAX_CONTINUATION = 1.5  # [m/s] farthest a failed cold start is reached by continuation (human)
+CONTINUATION_STEP = 0.2  # [m/s] largest speed step of that continuation (human, Froude-scaled)
 
 
 @dataclass(frozen=True)

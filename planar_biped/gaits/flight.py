@@ -30,6 +30,7 @@ from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
 from planar_biped.model.functions import named
 from planar_biped.model.robot import Robot
+from planar_biped.model.scales import Scales
 
 if TYPE_CHECKING:
     from planar_biped.hzd.orbits import RunningOrbit
@@ -67,20 +68,21 @@ def flight_terms(
     rates = ca.vertcat(*[fz.pitch_rate(float(s), alpha_f, T_f, L_com) for s in Qf.nodes])
     pitch_nodes = q_lo[2] + T_f * (ca.DM(Qf.cumulative) @ rates)
     pitch_td = q_lo[2] + T_f * ca.dot(ca.DM(Qf.weights), rates)
+    units = Scales.of(fz.robot)  # every row in the robot's units (model.scales)
     energy_rate = []
     for k, s in enumerate(Qf.nodes):
         o = named(fz.node, float(s), alpha_f, T_f, pitch_nodes[k], com_lo, vcom_lo, L_com)
         power = o["u"] * o["v"][3:]
         energy_rate.append((c_P * o["u"] ** 2 + power) * T_f)  # [J] per unit s_f
-        nlp.constrain("feet above ground in flight", o["foot0"][1])
-        nlp.constrain("feet above ground in flight", o["foot1"][1])
+        nlp.constrain("feet above ground in flight", o["foot0"][1], scale=units.length)
+        nlp.constrain("feet above ground in flight", o["foot1"][1], scale=units.length)
         if limits is not None:
             constrain_efforts(limits, fz.robot, o["u"])
     energy_rate = ca.horzcat(*energy_rate)
-    nlp.constrain("flight slack >= electric power", sigma_f - energy_rate)
+    nlp.constrain("flight slack >= electric power", sigma_f - energy_rate, scale=units.energy)
     td = named(fz.node, 1.0, alpha_f, T_f, pitch_td, com_lo, vcom_lo, L_com)
-    nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0)
-    nlp.constrain("feet above ground in flight", td["foot0"][1])
+    nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0, scale=units.length)
+    nlp.constrain("feet above ground in flight", td["foot0"][1], scale=units.length)
     work = ca.sum1(sigma_f) @ ca.DM(Qf.weights)
     return FlightTerms(td["q"], td["v"], td["foot1"], energy_rate, work)
 

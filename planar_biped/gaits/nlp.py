@@ -30,8 +30,9 @@ WARM = {  # IPOPT's warm start: start near the barrier's end with the given mult
 class _Block:
     name: str
     shape: tuple[int, int]
-    lower: np.ndarray
+    lower: np.ndarray  # bounds of the scaled variable
     upper: np.ndarray
+    scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -69,24 +70,26 @@ class NLP:
         self._g_upper: list[np.ndarray] = []
         self.objective: ca.SX | None = None
 
-    def variable(self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf):
-        """A (rows x cols) decision variable with elementwise bounds."""
-        x = ca.SX.sym(name, rows, cols)
-        self._vars.append(ca.vec(x))
+    def variable(
+        self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf, scale: float = 1.0
+    ):
+        """A (rows x cols) decision variable with elementwise bounds, in its physical unit.
+
+        IPOPT sees it divided by ``scale`` (the robot's unit of that quantity,
+        :class:`~planar_biped.model.scales.Scales`): the returned expression is scale x the
+        symbol, the bounds, :meth:`pack` and :meth:`unpack` stay physical.
+        """
+        symbol = ca.SX.sym(name, rows, cols)
+        self._vars.append(ca.vec(symbol))
         size = rows * cols
-        self._blocks.append(
-            _Block(
-                name,
-                (rows, cols),
-                np.broadcast_to(np.asarray(lower, dtype=float).T.ravel(), (size,)).copy()
-                if np.ndim(lower)
-                else np.full(size, float(lower)),
-                np.broadcast_to(np.asarray(upper, dtype=float).T.ravel(), (size,)).copy()
-                if np.ndim(upper)
-                else np.full(size, float(upper)),
-            )
-        )
-        return x
+
+        def bound(value) -> np.ndarray:
+            if np.ndim(value):
+                return np.broadcast_to(np.asarray(value, dtype=float).T.ravel(), (size,)) / scale
+            return np.full(size, float(value) / scale)
+
+        self._blocks.append(_Block(name, (rows, cols), bound(lower), bound(upper), float(scale)))
+        return symbol * scale if scale != 1.0 else symbol
 
     def parameter(self, name: str) -> ca.SX:
         p = ca.SX.sym(name)
@@ -94,14 +97,17 @@ class NLP:
         self._param_names.append(name)
         return p
 
-    def constrain(self, name: str, expr: ca.SX, lower=0.0, upper=np.inf) -> None:
-        """lower <= expr <= upper, elementwise (expr any shape)."""
-        expr = ca.vec(expr)
+    def constrain(
+        self, name: str, expr: ca.SX, lower=0.0, upper=np.inf, scale: float = 1.0
+    ) -> None:
+        """lower <= expr <= upper, elementwise (expr any shape); the row is expr / scale
+        (``scale``: the robot's unit of the quantity, so similar robots see equal rows)."""
+        expr = ca.vec(expr) / scale if scale != 1.0 else ca.vec(expr)
         n = expr.shape[0]
         self._g.append(expr)
         self._g_names += [name] * n
-        self._g_lower.append(np.full(n, float(lower)))
-        self._g_upper.append(np.full(n, float(upper)))
+        self._g_lower.append(np.full(n, float(lower) / scale))
+        self._g_upper.append(np.full(n, float(upper) / scale))
 
     @property
     def x(self) -> ca.SX:
@@ -126,14 +132,15 @@ class NLP:
         parts = []
         for b in self._blocks:
             v = np.broadcast_to(np.asarray(values[b.name], dtype=float), b.shape)
-            parts.append(v.T.ravel())
+            parts.append(v.T.ravel() / b.scale)
         return np.concatenate(parts)
 
     def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
         out, k = {}, 0
         for b in self._blocks:
             n = b.shape[0] * b.shape[1]
-            out[b.name] = np.asarray(x[k : k + n]).reshape(b.shape[1], b.shape[0]).T.squeeze()
+            value = np.asarray(x[k : k + n]) * b.scale
+            out[b.name] = value.reshape(b.shape[1], b.shape[0]).T.squeeze()
             k += n
         return out
 

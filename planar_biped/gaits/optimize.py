@@ -17,12 +17,12 @@ import numpy as np
 
 from planar_biped.defaults import (
     ANCHOR_SPEED,
+    CONTINUATION_STEP,
     DEFAULT_C_P,
     DEFAULT_DEGREE,
     DEFAULT_MU,
     DEFAULT_NODES,
     DEFAULT_ROBOT,
-    HUMAN_LEG_LENGTH,
     MAX_CONTINUATION,
     MIN_FLIGHT,
     SWING_CLEARANCE,
@@ -130,8 +130,8 @@ def optimize_gait(
     else:
         result = solve(speed)
     if result is None or not result.converged:  # cold failed: continue from the anchor speed
-        anchor = _anchor(problem, gait)
-        if abs(speed - anchor) <= MAX_CONTINUATION:
+        anchor = ANCHOR_SPEED[gait] * problem.units.speed  # the human's, Froude-scaled
+        if abs(speed - anchor) <= MAX_CONTINUATION * problem.units.speed:
             result = _better(result, _from_anchor(problem, anchor, speed, solve))
     if starts > 1:
         result = _multi_start(problem, result, speed, starts, seed, solve)
@@ -202,15 +202,10 @@ def _better(a: Gait | None, b: Gait | None) -> Gait | None:
     return a if a.metrics["cot"] <= b.metrics["cot"] else b
 
 
-def _anchor(problem, gait: str) -> float:
-    """The speed [m/s] where the default guess converges, Froude-scaled to the leg length."""
-    thigh, shank = problem.robot.segment_lengths()[0]
-    return ANCHOR_SPEED[gait] * math.sqrt((thigh + shank) / HUMAN_LEG_LENGTH)
-
-
 def _from_anchor(problem, anchor: float, speed: float, solve) -> Gait | None:
-    """Continuation in speed from the anchor to ``speed`` in steps of at most 0.2 m/s."""
-    steps = max(1, math.ceil(abs(speed - anchor) / 0.2))
+    """Continuation in speed from the anchor to ``speed`` in steps of at most
+    :data:`CONTINUATION_STEP` (Froude-scaled)."""
+    steps = max(1, math.ceil(abs(speed - anchor) / (CONTINUATION_STEP * problem.units.speed)))
     current = solve(anchor)
     for v in np.linspace(anchor, speed, steps + 1)[1:]:
         if current is None or not current.converged:

@@ -30,6 +30,7 @@ from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.robot import Robot
+from planar_biped.model.scales import Scales
 
 LIMIT_SLACK = 1e-9  # [rad], [effort]: a relaxed optimum within this of the URDF limits keeps them
 EFFORT_RETRIES = 3  # re-solves with the nodes' effort bound tightened by the dense overshoot
@@ -62,11 +63,18 @@ def second_points(alpha_0: ca.SX, span: ca.SX, degree: int, post: PostImpact) ->
     return alpha_0 + span / degree * post.joint_rates / post.theta_dot
 
 
-def constrain_impulse(nlp: NLP, impulse: ca.SX, mu: ca.SX, mass: float) -> None:
-    """Lambda_z > 0 (per unit mass, at least MIN_IMPULSE) and the impulse in the friction cone."""
-    nlp.constrain("touchdown impulse Lambda_z > 0", impulse[1] / mass, MIN_IMPULSE)
-    nlp.constrain("impulse friction", (mu * impulse[1] - impulse[0]) / mass)
-    nlp.constrain("impulse friction", (mu * impulse[1] + impulse[0]) / mass)
+def constrain_impulse(nlp: NLP, impulse: ca.SX, mu: ca.SX, robot: Robot, unit: float) -> None:
+    """Lambda_z > 0 (per unit mass, at least MIN_IMPULSE) and the impulse in the friction cone.
+
+    ``unit`` is the robot's unit of the impulse per mass (model.scales): its speed for a
+    physical impulse [m/s], its length for walking's impulse per unit theta_dot- [m]; the
+    rows and the bound are in it.
+    """
+    mass = robot.mass
+    lowest = MIN_IMPULSE * unit
+    nlp.constrain("touchdown impulse Lambda_z > 0", impulse[1] / mass, lowest, scale=unit)
+    nlp.constrain("impulse friction", (mu * impulse[1] - impulse[0]) / mass, scale=unit)
+    nlp.constrain("impulse friction", (mu * impulse[1] + impulse[0]) / mass, scale=unit)
 
 
 def constrain_knees(
@@ -114,6 +122,7 @@ class GaitProblem:
         self.functions = functions or RobotFunctions(robot)
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
+        self.units = Scales.of(robot)  # the NLP's rows and variables in the robot's units
         # [rad] theta of the standing pose: the stance leg's angle from the vertical is
         # theta - theta_standing (0 for a URDF standing at q = 0)
         stand = robot.standing

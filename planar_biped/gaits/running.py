@@ -23,7 +23,6 @@ from planar_biped.defaults import (
     DEFAULT_NODES,
     FLIGHT_DEGREE,
     FLIGHT_NODES,
-    HUMAN_LEG_LENGTH,
     MIN_FLIGHT,
     MIN_STEP,
     MIN_THETA_DOT_PLUS,
@@ -105,6 +104,7 @@ class RunningProblem(GaitProblem):
         M, Mf = self.degree, self.flight_degree
         m, g = robot.mass, robot.gravity_acceleration
         weight = m * g
+        units = self.units  # rows and variables in the robot's units (model.scales)
         c_b = ca.DM(zd.c_b)
         R_b = ca.DM(zd.swap_joints())
         nlp = NLP()
@@ -114,11 +114,14 @@ class RunningProblem(GaitProblem):
         th_0 = self.theta_standing
         th_p = nlp.variable("theta_plus", 1, 1, th_0 - 1.2, th_0 - 0.0)
         th_m = nlp.variable("theta_minus", 1, 1, th_0 + 0.0, th_0 + 1.2)
-        thd_m = nlp.variable("theta_dot_minus", 1, 1, 0.3, 30.0)
+        thd_m = nlp.variable(
+            "theta_dot_minus", 1, 1, 0.3 * units.rate, 30.0 * units.rate, scale=units.rate
+        )
         Af = nlp.variable("alpha_flight", 4, Mf - 1, *knee_bounds(robot, Mf - 1))
-        T_f = nlp.variable("flight_duration", 1, 1, self.min_flight, 0.6)
-        sigma = nlp.variable("slack", 4, Q.size, 0.0, np.inf)
-        sigma_f = nlp.variable("slack_flight", 4, Qf.size, 0.0, np.inf)
+        longest = max(0.6 * units.time, 2 * self.min_flight)  # [s] 0.6 s for the human
+        T_f = nlp.variable("flight_duration", 1, 1, self.min_flight, longest, scale=units.time)
+        sigma = nlp.variable("slack", 4, Q.size, 0.0, np.inf, scale=units.energy)
+        sigma_f = nlp.variable("slack_flight", 4, Qf.size, 0.0, np.inf, scale=units.energy)
 
         alpha_M = A[:, -1]
         alpha_0 = R_b @ Af[:, -1]
@@ -146,8 +149,10 @@ class RunningProblem(GaitProblem):
         )
         q_td, foot1_td = flight.q_touchdown, flight.foot1_touchdown
         post = post_impact(fn, zd, q_td, flight.v_touchdown)
-        constrain_impulse(nlp, post.impulse, mu, m)
-        nlp.constrain("theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS)
+        constrain_impulse(nlp, post.impulse, mu, robot, units.speed)
+        nlp.constrain(
+            "theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * units.rate, scale=units.rate
+        )
         nlp.constrain(
             "theta+ continues the pitch", th_p - (q_td[2] + ca.dot(c_b, alpha_0)), 0.0, 0.0
         )
@@ -157,7 +162,8 @@ class RunningProblem(GaitProblem):
         alpha = ca.horzcat(alpha_0, alpha_1, A)
         L_plus = fn.momentum(q_td, post.v_plus, foot1_td)
         L_minus = thd_m / lo["kappa1"]
-        nlp.constrain("L+ > 0", L_plus / (m * 1.0), 0.01)
+        per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
+        nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
 
         integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
         stance = stance_terms(
@@ -182,11 +188,13 @@ class RunningProblem(GaitProblem):
             (L_minus**2 - L_plus**2 - 2 * integrals.integral) / scale**2,
             0.0,
             0.0,
+            scale=units.rate**2,
         )
         step_length = foot1_td[0]
         step_time = stance.duration + T_f
-        nlp.constrain("step length > 0", step_length, MIN_STEP)
-        nlp.constrain("average speed", step_length - speed * step_time, 0.0, 0.0)
+        nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
+        distance = step_length - speed * step_time
+        nlp.constrain("average speed", distance, 0.0, 0.0, scale=units.length)
         nlp.objective = (stance.work + flight.work) / (weight * step_length)
         if limited:
             nlp.build()
@@ -224,7 +232,7 @@ class RunningProblem(GaitProblem):
         out = self.output_values(self.nlp.pack(values), speed)
         for key, name in (("slack", "stance_energy_rate"), ("slack_flight", "flight_energy_rate")):
             rate = np.nan_to_num(out[name], nan=0.0)
-            values[key] = np.maximum(rate, 0.0) + 1.0
+            values[key] = np.maximum(rate, 0.0) + self.units.energy
         return self.nlp.pack(values)
 
     def guess(
@@ -234,17 +242,19 @@ class RunningProblem(GaitProblem):
         pitch: float = 0.15,
         knee_stance: float = 0.55,
         knee_back: float = 0.7,
-        flight: float = 0.05,
+        flight: float | None = None,
         rate: float = 1.0,
     ) -> np.ndarray:
         """A symmetric running-like motion: bent stance knee, scissoring legs in flight.
 
-        Trunk ``pitch`` [rad], stance and rear knee flexion [rad], ``flight`` duration [s],
-        and theta_dot at lift-off ``rate`` times speed / leg length.
+        Trunk ``pitch`` [rad], stance and rear knee flexion [rad], ``flight`` duration [s]
+        (default 0.05 s Froude-scaled), and theta_dot at lift-off ``rate`` times speed / leg
+        length.
         """
         thigh, shank = self.robot.segment_lengths()[0]
         leg = thigh + shank
-        phi = 0.2 * leg / HUMAN_LEG_LENGTH + 0.03 * (speed - 2.0)
+        flight = 0.05 * self.units.time if flight is None else flight
+        phi = 0.2 + 0.03 * (speed / self.units.speed - 2.0)  # [rad] half the stance sweep
         s = np.linspace(0, 1, 60)
 
         def joints(angle0, knee0, angle1, knee1):
@@ -285,7 +295,7 @@ class RunningProblem(GaitProblem):
             pitch=rng.uniform(0.05, 0.3),
             knee_stance=rng.uniform(0.35, 0.75),
             knee_back=rng.uniform(0.45, 1.0),
-            flight=rng.uniform(0.02, 0.1),
+            flight=rng.uniform(0.02, 0.1) * self.units.time,
             rate=rng.uniform(0.8, 1.2),
         )
 

@@ -32,6 +32,7 @@ from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import named
 from planar_biped.model.robot import Robot
+from planar_biped.model.scales import Scales
 
 FORCE_TOLERANCE = 1e-4  # [m g] dense check of the ground force and friction cone
 HEIGHT_TOLERANCE = 1e-4  # [m] dense check: a foot below the ground
@@ -211,9 +212,10 @@ def stance_terms(
     """
     robot = zd.robot
     weight = robot.mass * robot.gravity_acceleration
+    units_of = Scales.of(robot)  # every row in the robot's units (model.scales)
     span, k1, units = integrals.span, integrals.kappa1, integrals.units
     L2 = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ integrals.ratio)
-    th_dot = k1 * ca.sqrt(ca.fmax(L2, 1e-9))
+    th_dot = k1 * ca.sqrt(ca.fmax(L2, 1e-9 * units_of.momentum**2))
 
     def force_constraints(F: ca.SX) -> None:
         nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / weight)
@@ -229,7 +231,8 @@ def stance_terms(
         s = Q.nodes[k]
         nlp.constrain("ground force F_z >= 0", F[1] / weight)
         force_constraints(F)
-        nlp.constrain("swing foot above ground", o["swing_foot"][1] - clearance(s, height))
+        above = o["swing_foot"][1] - clearance(s, height)
+        nlp.constrain("swing foot above ground", above, scale=units_of.length)
         if limits is not None:
             constrain_efforts(limits, robot, u)
     L2_minus = L2_plus + 2 * integrals.integral
@@ -245,9 +248,10 @@ def stance_terms(
             nlp.constrain("ground force F_z >= 0", F[1] / weight)
             force_constraints(F)
     energy_rate = ca.horzcat(*energy_rate)
-    nlp.constrain("slack >= electric power", sigma - energy_rate)
-    nlp.constrain("theta_dot > 0", th_dot**2 - MIN_THETA_DOT**2)
-    nlp.constrain("kappa1 > 0", 1 / k1)
+    nlp.constrain("slack >= electric power", sigma - energy_rate, scale=units_of.energy)
+    min_rate = MIN_THETA_DOT * units_of.rate
+    nlp.constrain("theta_dot > 0", th_dot**2 - min_rate**2, scale=units_of.rate**2)
+    nlp.constrain("kappa1 > 0", 1 / k1, scale=units_of.inertia)
     duration = span * ca.dot(ca.DM(Q.weights), 1 / th_dot)
     work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
     return StanceTerms(th_dot, duration, work, ca.horzcat(*mech_rate), energy_rate)

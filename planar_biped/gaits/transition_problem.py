@@ -59,6 +59,7 @@ from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics, StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.robot import Robot
+from planar_biped.model.scales import Scales
 
 DIRECTIONS = ("walk_to_run", "run_to_walk")
 # Gauss nodes of a transition stance: more than the periodic gaits' 30, since a transition
@@ -195,7 +196,8 @@ class TransitionProblem:
         constrain_knees(nlp, robot, alpha_1)
         alpha = ca.horzcat(alpha_0, alpha_1, A)
         integrals = stance_integrals(zd, self.quadrature, alpha, th_p, th_m)
-        sigma = nlp.variable(f"{k}.slack", 4, self.quadrature.size, 0.0, np.inf)
+        energy = Scales.of(robot).energy
+        sigma = nlp.variable(f"{k}.slack", 4, self.quadrature.size, 0.0, np.inf, scale=energy)
         stance = stance_terms(
             nlp,
             zd,
@@ -239,7 +241,10 @@ class TransitionProblem:
     def _flight(self, nlp: NLP, k: int, q_lo, v_lo, last: bool, par: dict) -> dict:
         """Flight of step k from the lift-off state (running steps)."""
         robot, fn, Mf = self.robot, self.functions, self.flight_degree
-        T_f = nlp.variable(f"{k}.flight_duration", 1, 1, MIN_FLIGHT, 0.6)
+        units = Scales.of(robot)
+        T_f = nlp.variable(
+            f"{k}.flight_duration", 1, 1, MIN_FLIGHT, 0.6 * units.time, scale=units.time
+        )
         if last:  # the running orbit's touchdown joints and joint rates
             Af = nlp.variable(f"{k}.alpha_flight", 4, Mf - 3, *knee_bounds(robot, Mf - 3))
             prev = par["alpha_end"] - T_f / Mf * par["direction_end"]
@@ -251,7 +256,8 @@ class TransitionProblem:
         constrain_knees(nlp, robot, alpha_f[:, 1])
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
-        sigma = nlp.variable(f"{k}.slack_flight", 4, self.flight_quadrature.size, 0.0, np.inf)
+        nodes = self.flight_quadrature.size
+        sigma = nlp.variable(f"{k}.slack_flight", 4, nodes, 0.0, np.inf, scale=units.energy)
         flight = flight_terms(
             nlp,
             self.fz,
@@ -290,16 +296,22 @@ class TransitionProblem:
     def _impact(self, nlp: NLP, q, v, foot1, par: dict) -> tuple:
         """Touchdown of foot 1 and relabelling: the next stance's start (HZD invariance)."""
         fn, m, c_b = self.functions, self.robot.mass, ca.DM(self.zd.c_b)
+        units = Scales.of(self.robot)  # rows in the robot's units (model.scales)
         post = post_impact(fn, self.zd, q, v)
-        constrain_impulse(nlp, post.impulse, par["mu"], m)
+        constrain_impulse(nlp, post.impulse, par["mu"], self.robot, units.speed)
         if self.kind == "walking":
             nlp.constrain(
-                "released foot lifts off [m/s]", post.released_foot_velocity[1], MIN_LIFTOFF_SPEED
+                "released foot lifts off [m/s]",
+                post.released_foot_velocity[1],
+                MIN_LIFTOFF_SPEED * units.speed,
+                scale=units.speed,
             )
-        nlp.constrain("theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS)
+        rate = units.rate
+        nlp.constrain("theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * rate, scale=rate)
         alpha_0 = ca.DM(self.zd.swap_joints()) @ q[3:]
         L_plus = fn.momentum(q, post.v_plus, foot1)
-        nlp.constrain("L+ > 0", L_plus / m, 0.01)
+        per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
+        nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
         direction = post.joint_rates / post.theta_dot  # dq_b/dtheta after the impact
         return alpha_0, q[2] + ca.dot(c_b, alpha_0), direction, L_plus**2
 
@@ -328,7 +340,8 @@ class TransitionProblem:
                 nlp.constrain("swing foot touches down at theta-", step["swing"][1], 0.0, 0.0)
             work = work + step["work"]
             step["step_length"] = step["swing"][0]  # the stance foot is at x = 0
-            nlp.constrain("step length > 0", step["step_length"], MIN_STEP)
+            length = Scales.of(self.robot).length
+            nlp.constrain("step length > 0", step["step_length"], MIN_STEP * length, scale=length)
             distance = distance + step["step_length"]
             if not last:
                 start = self._impact(nlp, step["q_end"], step["v_end"], step["swing"], par)

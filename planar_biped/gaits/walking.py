@@ -28,7 +28,6 @@ import numpy as np
 from planar_biped.defaults import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
-    HUMAN_LEG_LENGTH,
     MIN_LIFTOFF_SPEED,
     MIN_STEP,
     SWING_CLEARANCE,
@@ -93,6 +92,7 @@ class WalkingProblem(GaitProblem):
         robot, zd, Q = self.robot, self.zd, self.quadrature
         fn, M, N = self.functions, self.degree, Q.size
         m, g = robot.mass, robot.gravity_acceleration
+        units = self.units  # rows and variables in the robot's units (model.scales)
         c_b = ca.DM(zd.c_b)
         R_b = ca.DM(zd.swap_joints())
         nlp = NLP()
@@ -101,7 +101,7 @@ class WalkingProblem(GaitProblem):
         A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
         th_0 = self.theta_standing
         th_m = nlp.variable("theta_minus", 1, 1, th_0 + 0.02, th_0 + 1.2)
-        sigma = nlp.variable("slack", 4, N, 0.0, np.inf)
+        sigma = nlp.variable("slack", 4, N, 0.0, np.inf, scale=units.energy)
 
         alpha_M = A[:, -1]
         alpha_0 = R_b @ alpha_M
@@ -138,18 +138,24 @@ class WalkingProblem(GaitProblem):
         )
         step_time = stance.duration
         step_length = foot1_m[0]
-        nlp.constrain("orbit integral > 0", integral / (m * g))
+        nlp.constrain("orbit integral > 0", integral / (m * g), scale=units.unit(3, 1))
         nlp.constrain("delta^2 < 1", 1 - delta**2, 1e-3)
         nlp.constrain("delta > 0", delta)
         nlp.constrain("theta_dot+ > 0", post.theta_dot)
-        constrain_impulse(nlp, post.impulse, mu, m)
+        constrain_impulse(nlp, post.impulse, mu, robot, units.length)  # per unit theta_dot-
         theta_dot_minus = pre["kappa1"] * ca.sqrt(ca.fmax(L2_minus, 0))  # [rad/s]
         lift_off_speed = post.released_foot_velocity[1] * theta_dot_minus  # [m/s]
-        nlp.constrain("released foot lifts off [m/s]", lift_off_speed, MIN_LIFTOFF_SPEED)
+        nlp.constrain(
+            "released foot lifts off [m/s]",
+            lift_off_speed,
+            MIN_LIFTOFF_SPEED * units.speed,
+            scale=units.speed,
+        )
         constrain_knees(nlp, robot, alpha_1, limits)  # alpha_1 is computed, not a bounded variable
-        nlp.constrain("swing foot touches down at theta-", foot1_m[1], 0.0, 0.0)
-        nlp.constrain("step length > 0", step_length, MIN_STEP)
-        nlp.constrain("average speed", step_length - speed * step_time, 0.0, 0.0)
+        nlp.constrain("swing foot touches down at theta-", foot1_m[1], 0.0, 0.0, scale=units.length)
+        nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
+        distance = step_length - speed * step_time
+        nlp.constrain("average speed", distance, 0.0, 0.0, scale=units.length)
         nlp.objective = stance.work / (m * g * step_length)
         mech = stance.mech_rate
         if limited:
@@ -186,7 +192,7 @@ class WalkingProblem(GaitProblem):
             "slack": np.zeros((4, self.quadrature.size)),
         }
         rate = self.output_values(self.nlp.pack(values), speed)["energy_rate"]
-        values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + 1.0
+        values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + self.units.energy
         return self.nlp.pack(values)
 
     def guess(
@@ -209,7 +215,7 @@ class WalkingProblem(GaitProblem):
         thigh, shank = self.robot.segment_lengths()[0]
         leg = thigh + shank
         if step is None:
-            step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8)) * leg / HUMAN_LEG_LENGTH
+            step = self._step(speed)
         phi = np.arcsin(min(0.45 * step / leg, 0.9))
         s = np.linspace(0, 1, 60)
         stance_angle = -phi + 2 * phi * s
@@ -227,13 +233,16 @@ class WalkingProblem(GaitProblem):
         alpha = fit_bezier(curves, s, self.degree)
         return self._with_slack(alpha[:, 2:], self.theta_standing + phi, speed)
 
+    def _step(self, speed: float) -> float:
+        """A plausible step length [m] at a speed [m/s]: the human's, Froude-scaled."""
+        human_speed = speed / self.units.speed
+        return float(np.clip(0.22 + 0.16 * human_speed, 0.3, 0.8)) * self.units.length
+
     def random_guess(self, speed: float, rng: np.random.Generator) -> np.ndarray:
         """A start of the multi-start search: the guess's shape drawn from plausible ranges."""
-        leg = sum(self.robot.segment_lengths()[0])
-        step = float(np.clip(0.22 + 0.16 * speed, 0.3, 0.8)) * leg / HUMAN_LEG_LENGTH
         return self.guess(
             speed,
-            step=step * rng.uniform(0.8, 1.2),
+            step=self._step(speed) * rng.uniform(0.8, 1.2),
             pitch=rng.uniform(0.0, 0.3),
             knee=rng.uniform(0.05, 0.4),
             swing_knee=rng.uniform(0.5, 1.3),
