@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planar_biped.gaits.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
+
 # CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
 INTERRUPTED = "NonIpopt_Exception_Thrown"
 COLD = {"ipopt.mu_strategy": "adaptive"}
@@ -56,6 +58,11 @@ class Solution:
         return {"x": self.x.tolist(), "lam_x": self.lam_x.tolist(), "lam_g": self.lam_g.tolist()}
 
 
+def named_value(function: ca.Function, x, p, name: str):
+    """One named output of ``function`` (x, p) -> outputs."""
+    return function(x, p)[function.index_out(name)]
+
+
 class NLP:
     """Collects named variables (SX), bounds and constraints; builds and runs IPOPT."""
 
@@ -68,7 +75,13 @@ class NLP:
         self._g_names: list[str] = []
         self._g_lower: list[np.ndarray] = []
         self._g_upper: list[np.ndarray] = []
-        self.objective: ca.SX | None = None
+        self._objective: ca.SX | None = None
+        self._calls: list[KernelCall] = []
+        self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
+        self._inlined: ca.Function | None = None
+        # the kernel to evaluate in the solver (e.g. compiled): kernel -> kernel; None: the
+        # condensed form, every kernel call inlined into one SX graph differentiated whole
+        self.kernel_loader = None
 
     def variable(
         self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf, scale: float = 1.0
@@ -109,6 +122,50 @@ class NLP:
         self._g_lower.append(np.full(n, float(lower) / scale))
         self._g_upper.append(np.full(n, float(upper) / scale))
 
+    def node(self, kernel: NodeKernel, u: ca.SX, p: ca.SX) -> ca.SX:
+        """One call of a per-node kernel (:mod:`planar_biped.gaits.kernel_form`) at inputs u
+        linear in the variables and parameters p: its rows join the constraints, and the
+        returned placeholders stand for its terms in later expressions."""
+        terms = ca.SX.sym(f"{kernel.name}_{len(self._calls)}", kernel.sizes[3])
+        self._calls.append(KernelCall(kernel, ca.vec(u), ca.vec(p), terms))
+        self._inlined = None
+        return terms
+
+    def tie(self, name: str, variable: ca.SX, target: ca.SX, scale: float = 1.0) -> None:
+        """variable = target as a constraint (a lifted variable: the target may use kernel
+        terms); :meth:`complete` sets the variable's initial value to its target."""
+        self.constrain(f"lifted {name}", variable - target, 0.0, 0.0, scale=scale)
+        self._tied.append((name, target))
+
+    def lift(self, name: str, target: ca.SX, scale: float = 1.0) -> ca.SX:
+        """A variable of ``target``'s shape tied to it (:meth:`tie`)."""
+        variable = self.variable(name, *target.shape, scale=scale)
+        self.tie(name, variable, target, scale)
+        return variable
+
+    def inline(self, expressions: list[ca.SX]) -> list[ca.SX]:
+        """The expressions with every kernel placeholder replaced by the kernel's formula."""
+        if not self._calls:
+            return list(expressions)
+        placeholders = [call.terms for call in self._calls]
+        formulas = [call.kernel.value(call.u, call.p)[1] for call in self._calls]
+        return ca.substitute(list(expressions), placeholders, formulas)
+
+    def complete(self, values: dict[str, np.ndarray], params: dict | None = None) -> dict:
+        """``values`` with every tied variable set to its target, in tie order (a target may
+        use earlier tied variables)."""
+        if not self._tied:
+            return values
+        values = dict(values)
+        for b in self._blocks:
+            values.setdefault(b.name, np.zeros(b.shape))
+        p = [(params or {}).get(n, 0.0) for n in self._param_names]
+        targets = self.function("tied", {name: t for name, t in self._tied})
+        for name, _ in self._tied:
+            value = np.asarray(named_value(targets, self.pack(values, complete=False), p, name))
+            values[name] = np.nan_to_num(value, nan=0.0)
+        return values
+
     @property
     def x(self) -> ca.SX:
         return ca.vertcat(*self._vars)
@@ -124,11 +181,31 @@ class NLP:
         return self._x_lo, self._x_hi, self._g_lo, self._g_hi
 
     @property
-    def g(self) -> ca.SX:
-        return ca.vertcat(*self._g)
+    def objective(self) -> ca.SX:
+        """The objective as an expression of x and p (kernel calls inlined)."""
+        return self.inline([self._objective])[0]
 
-    def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
-        """Stack named values (column-major, as CasADi's vec) into one vector."""
+    @objective.setter
+    def objective(self, value: ca.SX) -> None:
+        self._objective = value
+
+    @property
+    def g(self) -> ca.SX:
+        """Every constraint row as an expression of x and p (kernel calls inlined)."""
+        return self.inline([ca.vertcat(*self._g, *self._kernel_rows())])[0]
+
+    def _kernel_calls(self) -> list[KernelCall]:
+        """The kernel calls in the order of their rows in the constraint vector."""
+        return [call for group in groups(self._calls) for call in group]
+
+    def _kernel_rows(self) -> list[ca.SX]:
+        return [call.kernel.value(call.u, call.p)[0] for call in self._kernel_calls()]
+
+    def pack(self, values: dict[str, np.ndarray], complete: bool = True) -> np.ndarray:
+        """Stack named values (column-major, as CasADi's vec) into one vector; tied
+        variables missing from ``values`` are set to their targets (:meth:`complete`)."""
+        if complete and any(name not in values for name, _ in self._tied):
+            values = self.complete(values)
         parts = []
         for b in self._blocks:
             v = np.broadcast_to(np.asarray(values[b.name], dtype=float), b.shape)
@@ -149,7 +226,7 @@ class NLP:
         return ca.Function(
             name,
             [self.x, ca.vertcat(*self._params)],
-            list(outputs.values()),
+            self.inline(list(outputs.values())),
             ["x", "p"],
             list(outputs.keys()),
         )
@@ -160,15 +237,20 @@ class NLP:
         self._options = options or {}
         self._solvers: dict[str, ca.Function] = {}
         self._fg = None
-        self._g_lo = np.concatenate(self._g_lower)
-        self._g_hi = np.concatenate(self._g_upper)
+        calls = self._kernel_calls()
+        kernel_lower = [c.kernel.lower for c in calls]
+        kernel_upper = [c.kernel.upper for c in calls]
+        self._g_lo = np.concatenate(self._g_lower + kernel_lower)
+        self._g_hi = np.concatenate(self._g_upper + kernel_upper)
+        self._row_names = self._g_names + [n for c in calls for n in c.kernel.row_names]
         self._x_lo = np.concatenate([b.lower for b in self._blocks])
         self._x_hi = np.concatenate([b.upper for b in self._blocks])
 
     @property
     def size(self) -> tuple[int, int]:
         """(number of variables, number of constraints)."""
-        return self.x.shape[0], self.g.shape[0]
+        n_rows = sum(c.kernel.sizes[2] for c in self._calls)
+        return self.x.shape[0], sum(g.shape[0] for g in self._g) + n_rows
 
     def _ipopt(self, mode: dict):
         opts = {
@@ -183,12 +265,28 @@ class NLP:
             **mode,
         }
         opts.update(self._options)
+        if self._calls and self.kernel_loader is not None:
+            problem, derivatives = self._kernel_problem()
+            # no parameter multipliers: they would differentiate the kernels again
+            opts = {**opts, **derivatives, "no_nlp_grad": True, "calc_lam_p": False}
+            return ca.nlpsol("gait", "ipopt", problem, opts)
         if self._fg is None:
             # common subexpression elimination: the nodes repeat kinematics and inertia
             # terms; merging them shrinks the graph and its derivatives by ~30 %
-            self._fg = ca.cse(ca.vertcat(self.objective, self.g))
+            self._fg = ca.cse(ca.vertcat(self.objective, self.g))  # kernels inlined
         problem = {"x": self.x, "f": self._fg[0], "g": self._fg[1:], "p": self.p}
         return ca.nlpsol("gait", "ipopt", problem, opts)
+
+    def _kernel_problem(self) -> tuple[dict, dict]:
+        """The kernel form's problem and derivative functions (built once)."""
+        if getattr(self, "_kernel_built", None) is None:
+            kernels = {c.kernel.name: c.kernel for c in self._calls}
+            loaded = {name: self.kernel_loader(k) for name, k in kernels.items()}
+            problem, options = kernel_derivatives(
+                self.x, self.p, self._objective, ca.vertcat(*self._g), self._calls, loaded
+            )
+            self._kernel_built = (problem, options)
+        return self._kernel_built
 
     def _solver_for(self, kind: str) -> ca.Function:
         if kind not in self._solvers:
@@ -232,7 +330,7 @@ class NLP:
             status=status,
             iterations=int(stats.get("iter_count", -1)),
             max_violation=float(violation.max()) if violation.size else 0.0,
-            worst_constraint=self._g_names[worst] if violation.size else "",
+            worst_constraint=self._row_names[worst] if violation.size else "",
             wall_time=wall,
             x=x,
             lam_x=np.asarray(result["lam_x"]).ravel(),

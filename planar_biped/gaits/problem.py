@@ -16,6 +16,7 @@ qb_dot+ / theta_dot+ (:func:`post_impact`).
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -23,9 +24,17 @@ import casadi as ca
 import numpy as np
 
 from planar_biped.defaults import MIN_IMPULSE
+from planar_biped.errors import BadInput
 from planar_biped.gait import Gait
+from planar_biped.gaits.compiled import load_kernel
 from planar_biped.gaits.nlp import NLP, Solution
-from planar_biped.gaits.stance import LIMIT_TOLERANCE, ImposedLimits, LimitRows
+from planar_biped.gaits.stance import (
+    LIMIT_TOLERANCE,
+    ImposedLimits,
+    LimitRows,
+    end_kernel,
+    stance_kernel,
+)
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
@@ -105,6 +114,18 @@ def constrain_relabelled(
         constrain_knees(nlp, robot, points, limits)
 
 
+NLP_FORMS = ("kernel", "condensed")
+
+
+def nlp_form() -> str:
+    """The gait NLPs' form: ``PLANAR_BIPED_NLP`` = kernel (default: per-node kernels, compiled,
+    gaits.kernel_form) or condensed (the previous form: one SX graph differentiated whole)."""
+    form = os.environ.get("PLANAR_BIPED_NLP", "kernel").strip() or "kernel"
+    if form not in NLP_FORMS:
+        raise BadInput(f"PLANAR_BIPED_NLP must be one of {', '.join(NLP_FORMS)}, got {form!r}")
+    return form
+
+
 class GaitProblem:
     """Base of :class:`~planar_biped.walking.WalkingProblem` and the running one."""
 
@@ -123,6 +144,9 @@ class GaitProblem:
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
         self.units = Scales.of(robot)  # the NLP's rows and variables in the robot's units
+        self.kernel_form = nlp_form() == "kernel"
+        self.kernel = stance_kernel(self.zd) if self.kernel_form else None
+        self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
         # [rad] theta of the standing pose: the stance leg's angle from the vertical is
         # theta - theta_standing (0 for a URDF standing at q = 0)
         stand = robot.standing
@@ -130,6 +154,13 @@ class GaitProblem:
 
     def _build(self, limited: bool = False) -> NLP:
         raise NotImplementedError
+
+    def new_nlp(self) -> NLP:
+        """An empty NLP of this problem's form (kernel form: the kernels compiled)."""
+        nlp = NLP()
+        if self.kernel_form:
+            nlp.kernel_loader = load_kernel
+        return nlp
 
     def limited_nlp(self) -> NLP:
         """The NLP with the URDF's limits as constraints (built on first use)."""

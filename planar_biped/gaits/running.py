@@ -54,8 +54,11 @@ from planar_biped.gaits.stance import (
     LimitRows,
     knee_bounds,
     stance_checks,
+    stance_end,
     stance_in_time,
     stance_integrals,
+    stance_node_terms,
+    stance_nodes,
     stance_samples,
     stance_terms,
 )
@@ -107,7 +110,7 @@ class RunningProblem(GaitProblem):
         units = self.units  # rows and variables in the robot's units (model.scales)
         c_b = ca.DM(zd.c_b)
         R_b = ca.DM(zd.swap_joints())
-        nlp = NLP()
+        nlp = self.new_nlp()
         limits = ImposedLimits(nlp) if limited else LimitRows()
         speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
         A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
@@ -127,7 +130,13 @@ class RunningProblem(GaitProblem):
         alpha_0 = R_b @ Af[:, -1]
         span = th_m - th_p
         # lift-off state (alpha_0 and alpha_1 do not enter at s = 1: placeholders)
-        lo = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, thd_m)
+        if self.kernel_form:  # alpha_1 lifted: the kernels' inputs linear in the variables
+            alpha_1 = nlp.variable("alpha_1", 4, 1)
+            alpha = ca.horzcat(alpha_0, alpha_1, A)
+            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
+            lo = dict(ends[1][1], v=ends[1][1]["v_dir"] * thd_m)
+        else:
+            lo = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, thd_m)
         q_lo, v_lo = lo["q"], lo["v"]
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
@@ -156,32 +165,34 @@ class RunningProblem(GaitProblem):
         nlp.constrain(
             "theta+ continues the pitch", th_p - (q_td[2] + ca.dot(c_b, alpha_0)), 0.0, 0.0
         )
-        alpha_1 = second_points(alpha_0, span, M, post)
+        if self.kernel_form:
+            nlp.tie("alpha_1", alpha_1, second_points(alpha_0, span, M, post))
+        else:
+            alpha_1 = second_points(alpha_0, span, M, post)
+            alpha = ca.horzcat(alpha_0, alpha_1, A)
         constrain_relabelled(nlp, robot, alpha_0, limits)
         constrain_knees(nlp, robot, alpha_1, limits)
-        alpha = ca.horzcat(alpha_0, alpha_1, A)
         L_plus = fn.momentum(q_td, post.v_plus, foot1_td)
         L_minus = thd_m / lo["kappa1"]
         per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
         nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
 
-        integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
-        stance = stance_terms(
-            nlp,
-            zd,
-            Q,
-            integrals,
-            L_plus**2,
-            sigma,
-            alpha=alpha,
-            th_p=th_p,
-            th_m=th_m,
-            c_P=c_P,
-            mu=mu,
-            height=self.swing_clearance,
-            lift_off=True,
-            limits=limits,
-        )
+        where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
+        if self.kernel_form:
+            integrals = stance_nodes(
+                nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu,
+                height=self.swing_clearance,
+            )  # fmt: skip
+            stance = stance_node_terms(
+                nlp, zd, Q, integrals, L_plus**2, sigma, ends=ends, mu=mu, lift_off=True,
+                limits=limits,
+            )  # fmt: skip
+        else:
+            integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
+            stance = stance_terms(
+                nlp, zd, Q, integrals, L_plus**2, sigma, **where, c_P=c_P, mu=mu,
+                height=self.swing_clearance, lift_off=True, limits=limits,
+            )  # fmt: skip
         scale = m * robot.segment_lengths()[0][0] ** 2  # [kg m^2]
         nlp.constrain(
             "periodic orbit (L-)^2 = (L+)^2 + 2 int kappa2/kappa1",

@@ -27,7 +27,9 @@ from scipy.integrate import solve_ivp
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed, RobotModelError
+from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP
+from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import named
@@ -108,7 +110,7 @@ class LimitRows:
     def function(self, nlp: NLP) -> ca.Function:
         """(x, p) -> the smallest margin of every limit row (negative: a limit is broken)."""
         rows = ca.vertcat(*self._rows) if self._rows else ca.SX(1, 1) + np.inf
-        return ca.Function("limit_margin", [nlp.x, nlp.p], [ca.mmin(rows)])
+        return nlp.function("limit_margin", {"margin": ca.mmin(rows)})
 
 
 class ImposedLimits:
@@ -185,6 +187,23 @@ def stance_integrals(
     return StanceIntegrals(units, k1, ratio, integral, span)
 
 
+def _stance_ends(nlp, robot, ends, mu, lift_off, limits) -> None:
+    """The ground force (lift-off: F = 0 at theta-) and effort constraints at both ends:
+    ``ends`` = ((s, the unit outputs there, L^2 there), ...)."""
+    weight = robot.mass * robot.gravity_acceleration
+    for s, o, L2_end in ends:
+        td2_end = o["kappa1"] ** 2 * ca.fmax(L2_end, 0)
+        F = o["F_g"] + td2_end * o["F_v"]
+        if limits is not None:
+            constrain_efforts(limits, robot, o["u_g"] + td2_end * o["u_v"])
+        if lift_off and s == 1.0:  # F_z = 0 closes the friction cone: F_x = 0 too
+            nlp.constrain("lift-off: F = 0 at theta-", F / weight, 0.0, 0.0)
+        else:
+            nlp.constrain("ground force F_z >= 0", F[1] / weight)
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / weight)
+            nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / weight)
+
+
 def stance_terms(
     nlp: NLP,
     zd: StanceZeroDynamics,
@@ -236,17 +255,10 @@ def stance_terms(
         if limits is not None:
             constrain_efforts(limits, robot, u)
     L2_minus = L2_plus + 2 * integrals.integral
-    for s, L2_end in ((0.0, L2_plus), (1.0, L2_minus)):  # the step's ends
-        o = named(zd.unit, s, alpha, th_p, th_m)
-        td2_end = o["kappa1"] ** 2 * ca.fmax(L2_end, 0)
-        F = o["F_g"] + td2_end * o["F_v"]
-        if limits is not None:
-            constrain_efforts(limits, robot, o["u_g"] + td2_end * o["u_v"])
-        if lift_off and s == 1.0:  # F_z = 0 closes the friction cone: F_x = 0 too
-            nlp.constrain("lift-off: F = 0 at theta-", F / weight, 0.0, 0.0)
-        else:
-            nlp.constrain("ground force F_z >= 0", F[1] / weight)
-            force_constraints(F)
+    ends = [
+        (s, named(zd.unit, s, alpha, th_p, th_m), L2) for s, L2 in ((0.0, L2_plus), (1.0, L2_minus))
+    ]
+    _stance_ends(nlp, robot, ends, mu, lift_off, limits)
     energy_rate = ca.horzcat(*energy_rate)
     nlp.constrain("slack >= electric power", sigma - energy_rate, scale=units_of.energy)
     min_rate = MIN_THETA_DOT * units_of.rate
@@ -255,6 +267,165 @@ def stance_terms(
     duration = span * ca.dot(ca.DM(Q.weights), 1 / th_dot)
     work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
     return StanceTerms(th_dot, duration, work, ca.horzcat(*mech_rate), energy_rate)
+
+
+# ---- NLP side, kernel form (gaits.kernel_form) -----------------------------------------
+KERNEL_ROWS = [
+    "ground force F_z >= 0",
+    "friction mu F_z - |F_x| >= 0",
+    "friction mu F_z - |F_x| >= 0",
+    "swing foot above ground",
+    *["slack >= electric power"] * 4,
+    "theta_dot > 0",
+    "kappa1 > 0",
+]
+# the kernel's terms: kappa2/kappa1, 1/theta_dot, theta_dot, u (4), electric and mechanical
+# energy per unit theta (4 + 4)
+RATIO, INVERSE_RATE, RATE, TORQUE, ENERGY, MECH = 0, 1, 2, slice(3, 7), slice(7, 11), slice(11, 15)
+
+
+def stance_kernel(zd: StanceZeroDynamics) -> NodeKernel:
+    """The stance phase at one quadrature node as a kernel K(u, p) (gaits.kernel_form).
+
+    u = (theta, span, qb (4), dqb/ds (4), d2qb/ds2 (4), L^2, sigma (4)) [rad, kg^2 m^4/s^2,
+    J/rad], p = (c_P, mu, clearance there [m]). Rows, in the robot's units: F_z >= 0,
+    |F_x| <= mu F_z, the swing foot above the clearance, sigma >= the electric energy rate
+    (eq. 6), theta_dot > MIN_THETA_DOT, kappa1 > 0. Terms: see :data:`RATIO` ... :data:`MECH`.
+    """
+    robot = zd.robot
+    weight = robot.mass * robot.gravity_acceleration
+    units = Scales.of(robot)
+    u_in, p = ca.SX.sym("u", 19), ca.SX.sym("p", 3)
+    theta, span, qb, dh, ddh = u_in[0], u_in[1], u_in[2:6], u_in[6:10], u_in[10:14]
+    L2, sigma = u_in[14], u_in[15:19]
+    c_P, mu, lowest = p[0], p[1], p[2]
+    o = named(zd.core, theta, span, qb, dh, ddh)
+    th_dot = o["kappa1"] * ca.sqrt(ca.fmax(L2, 1e-9 * units.momentum**2))
+    u = o["u_g"] + th_dot**2 * o["u_v"]
+    F = o["F_g"] + th_dot**2 * o["F_v"]
+    mech = u * o["v_dir"][3:]  # [J/rad]: v_dir[3:] = d q_b / d theta
+    energy = c_P * u**2 / th_dot + mech
+    min_rate = MIN_THETA_DOT * units.rate
+    rows = ca.vertcat(
+        F[1] / weight,
+        (mu * F[1] - F[0]) / weight,
+        (mu * F[1] + F[0]) / weight,
+        (o["swing_foot"][1] - lowest) / units.length,
+        (sigma - energy) / units.energy,
+        (th_dot**2 - min_rate**2) / units.rate**2,
+        (1 / o["kappa1"]) / units.inertia,
+    )
+    terms = ca.vertcat(o["kappa2"] / o["kappa1"], 1 / th_dot, th_dot, u, energy, mech)
+    n = len(KERNEL_ROWS)
+    return NodeKernel.of(
+        "stance_node", u_in, p, rows, terms, KERNEL_ROWS, np.zeros(n), np.full(n, np.inf)
+    )
+
+
+END_TERMS = {"q": 7, "v_dir": 7, "u_g": 4, "u_v": 4, "F_g": 2, "F_v": 2, "kappa1": 1,
+             "kappa2": 1, "swing_foot": 2}  # fmt: skip
+
+
+def end_kernel(zd: StanceZeroDynamics) -> NodeKernel:
+    """The stance zero dynamics at one point as a kernel without rows (the step's ends):
+    u = (theta, span, qb, dqb/ds, d2qb/ds2) (14), terms: :data:`END_TERMS` of
+    ``zd.core``."""
+    u_in, p = ca.SX.sym("u", 14), ca.SX.sym("p", 1)
+    o = named(zd.core, u_in[0], u_in[1], u_in[2:6], u_in[6:10], u_in[10:14])
+    terms = ca.vertcat(*[o[name] for name in END_TERMS])
+    return NodeKernel.of("stance_end", u_in, p, ca.SX(0, 1), terms, [], [], [])
+
+
+def stance_end(nlp: NLP, kernel: NodeKernel, alpha, th_p, th_m, s: float) -> dict[str, ca.SX]:
+    """The :data:`END_TERMS` at phase s of the stance (a call of :func:`end_kernel`)."""
+    span = th_m - th_p
+    qb, dh, ddh = bezier(alpha, s)
+    terms = nlp.node(kernel, ca.vertcat(th_p + s * span, span, qb, dh, ddh), ca.DM([0.0]))
+    out, k = {}, 0
+    for name, size in END_TERMS.items():
+        out[name] = terms[k : k + size]
+        k += size
+    return out
+
+
+@dataclass
+class StanceNodes:
+    """The stance nodes of the kernel form: per-node kernel terms and the lifted L^2."""
+
+    terms: list[ca.SX]  # each node's term placeholders
+    L2: ca.SX  # (N,) L^2 at the nodes [kg^2 m^4/s^2], variables
+    ratio: ca.SX  # (N,) kappa2 / kappa1
+    integral: ca.SX  # int kappa2 / kappa1 dtheta over the stance (eq. 5)
+    span: ca.SX
+
+
+def stance_nodes(
+    nlp: NLP,
+    zd: StanceZeroDynamics,
+    kernel: NodeKernel,
+    Q: Quadrature,
+    sigma: ca.SX,
+    *,
+    alpha: ca.SX,
+    th_p: ca.SX,
+    th_m: ca.SX,
+    c_P: ca.SX,
+    mu: ca.SX,
+    height: float,
+) -> StanceNodes:
+    """One kernel call per quadrature node (``alpha``, ``th_p``, ``th_m`` linear in the
+    variables: the second Bézier points lifted), with L^2 at the nodes as variables tied to
+    the zero dynamics by :func:`stance_node_terms`."""
+    units = Scales.of(zd.robot)
+    N = Q.size
+    L2 = nlp.variable("L2_nodes", N, 1, 0.0, np.inf, scale=units.momentum**2)
+    span = th_m - th_p
+    terms = []
+    for k, s in enumerate(Q.nodes):
+        qb, dh, ddh = bezier(alpha, float(s))
+        u = ca.vertcat(th_p + float(s) * span, span, qb, dh, ddh, L2[k], sigma[:, k])
+        terms.append(nlp.node(kernel, u, ca.vertcat(c_P, mu, clearance(float(s), height))))
+    ratio = ca.vertcat(*[t[RATIO] for t in terms])
+    integral = span * ca.dot(ca.DM(Q.weights), ratio)
+    return StanceNodes(terms, L2, ratio, integral, span)
+
+
+def stance_node_terms(
+    nlp: NLP,
+    zd: StanceZeroDynamics,
+    Q: Quadrature,
+    nodes: StanceNodes,
+    L2_plus: ca.SX,
+    sigma: ca.SX,
+    *,
+    ends: list[tuple[float, dict]],
+    mu: ca.SX,
+    lift_off: bool,
+    limits: ImposedLimits | LimitRows | None = None,
+) -> StanceTerms:
+    """:func:`stance_terms` of the kernel form: L^2 at the nodes tied to eq. (5), the ends'
+    force and effort constraints (``ends``: (0, :func:`stance_end` there), (1, ...)), and the
+    nodes' effort limits on the kernel's torques."""
+    robot = zd.robot
+    units = Scales.of(robot)
+    span = nodes.span
+    target = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ nodes.ratio)
+    nlp.tie("L2_nodes", nodes.L2, target, scale=units.momentum**2)
+    if limits is not None:
+        for t in nodes.terms:
+            constrain_efforts(limits, robot, t[TORQUE])
+    L2_ends = (L2_plus, L2_plus + 2 * nodes.integral)
+    _stance_ends(nlp, robot, [(s, o, L2) for (s, o), L2 in zip(ends, L2_ends, strict=True)],
+                 mu, lift_off, limits)  # fmt: skip
+    duration = span * ca.dot(ca.DM(Q.weights), ca.vertcat(*[t[INVERSE_RATE] for t in nodes.terms]))
+    work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
+    return StanceTerms(
+        ca.vertcat(*[t[RATE] for t in nodes.terms]),
+        duration,
+        work,
+        ca.horzcat(*[t[MECH] for t in nodes.terms]),
+        ca.horzcat(*[t[ENERGY] for t in nodes.terms]),
+    )
 
 
 # ---- sampling side ----------------------------------------------------------------

@@ -55,8 +55,11 @@ from planar_biped.gaits.stance import (
     LimitRows,
     knee_bounds,
     stance_checks,
+    stance_end,
     stance_in_time,
     stance_integrals,
+    stance_node_terms,
+    stance_nodes,
     stance_samples,
     stance_terms,
 )
@@ -95,7 +98,7 @@ class WalkingProblem(GaitProblem):
         units = self.units  # rows and variables in the robot's units (model.scales)
         c_b = ca.DM(zd.c_b)
         R_b = ca.DM(zd.swap_joints())
-        nlp = NLP()
+        nlp = self.new_nlp()
         limits = ImposedLimits(nlp) if limited else LimitRows()
         speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
         A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
@@ -108,34 +111,45 @@ class WalkingProblem(GaitProblem):
         th_p = th_m - ca.dot(c_b, alpha_M) + ca.dot(c_b, alpha_0)
         span = th_m - th_p
         # pre-impact state for a unit theta_dot (alpha_1 does not enter at s = 1)
-        pre = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, 1.0)
+        if self.kernel_form:  # alpha_1 lifted: the kernels' inputs linear in the variables
+            alpha_1 = nlp.variable("alpha_1", 4, 1)
+            alpha = ca.horzcat(alpha_0, alpha_1, A)
+            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
+            pre = dict(ends[1][1], v=ends[1][1]["v_dir"])
+        else:
+            pre = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, 1.0)
         q_m, foot1_m = pre["q"], pre["swing_foot"]
         post = post_impact(fn, zd, q_m, pre["v"])  # theta_dot+ per unit theta_dot-
-        alpha_1 = second_points(alpha_0, span, M, post)
+        if self.kernel_form:
+            nlp.tie("alpha_1", alpha_1, second_points(alpha_0, span, M, post))
+        else:
+            alpha_1 = second_points(alpha_0, span, M, post)
+            alpha = ca.horzcat(alpha_0, alpha_1, A)
         constrain_relabelled(nlp, robot, alpha_0, limits)
-        alpha = ca.horzcat(alpha_0, alpha_1, A)
         # L+ / L-, L- = 1 / kappa1(theta-)
         delta = fn.momentum(q_m, post.v_plus, foot1_m) * pre["kappa1"]
 
-        integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
-        integral = integrals.integral
+        where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
+        if self.kernel_form:
+            nodes = stance_nodes(
+                nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu,
+                height=self.swing_clearance,
+            )  # fmt: skip
+            integral = nodes.integral
+        else:
+            integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
+            integral = integrals.integral
         L2_minus = 2 * integral / (1 - delta**2)  # the closed-form periodic orbit
-        stance = stance_terms(
-            nlp,
-            zd,
-            Q,
-            integrals,
-            delta**2 * L2_minus,
-            sigma,
-            alpha=alpha,
-            th_p=th_p,
-            th_m=th_m,
-            c_P=c_P,
-            mu=mu,
-            height=self.swing_clearance,
-            lift_off=False,
-            limits=limits,
-        )
+        if self.kernel_form:
+            stance = stance_node_terms(
+                nlp, zd, Q, nodes, delta**2 * L2_minus, sigma, ends=ends, mu=mu,
+                lift_off=False, limits=limits,
+            )  # fmt: skip
+        else:
+            stance = stance_terms(
+                nlp, zd, Q, integrals, delta**2 * L2_minus, sigma, **where, c_P=c_P, mu=mu,
+                height=self.swing_clearance, lift_off=False, limits=limits,
+            )  # fmt: skip
         step_time = stance.duration
         step_length = foot1_m[0]
         nlp.constrain("orbit integral > 0", integral / (m * g), scale=units.unit(3, 1))

@@ -29,6 +29,9 @@ from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.phase import phase_weights
 from planar_biped.model.functions import RobotFunctions
 
+UNIT_OUTPUTS = ["q", "v_dir", "a_g", "a_v", "u_g", "u_v", "F_g", "F_v", "kappa1", "kappa2",
+                "swing_foot"]  # fmt: skip
+
 
 class StanceZeroDynamics:
     """The stance-phase zero dynamics of Bézier virtual constraints of a given degree.
@@ -57,24 +60,21 @@ class StanceZeroDynamics:
         args = [s, alpha, th_p, th_m]
         names = ["s", "alpha", "theta_plus", "theta_minus"]
         unit = self._unit(*args)
+        theta, span = ca.SX.sym("theta"), ca.SX.sym("span")
+        qb, dh, ddh = ca.SX.sym("qb", 4), ca.SX.sym("dqb_ds", 4), ca.SX.sym("ddqb_ds2", 4)
+        self.core = ca.Function(
+            "stance_core",
+            [theta, span, qb, dh, ddh],
+            list(self._core(theta, span, qb, dh, ddh)),
+            ["theta", "span", "qb", "dqb_ds", "ddqb_ds2"],
+            UNIT_OUTPUTS,
+        )
         self.unit = ca.Function(
             "stance_unit",
             args,
             list(unit),
             names,
-            [
-                "q",
-                "v_dir",
-                "a_g",
-                "a_v",
-                "u_g",
-                "u_v",
-                "F_g",
-                "F_v",
-                "kappa1",
-                "kappa2",
-                "swing_foot",
-            ],
+            UNIT_OUTPUTS,
         )
         q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, k1, k2, foot1 = unit
         td2 = th_dot**2
@@ -97,11 +97,16 @@ class StanceZeroDynamics:
         )
 
     def _unit(self, s, alpha, th_p, th_m):
+        span = th_m - th_p
+        return self._core(th_p + s * span, span, *bezier(alpha, s))
+
+    def _core(self, theta, span, qb, dh, ddh):
+        """The unit outputs at phase ``theta`` [rad] of a stance sweeping ``span`` [rad], the
+        joints at qb [rad] with Bézier derivatives dqb/ds and d2qb/ds2 there (the per-node
+        kernel of the NLP: everything configuration-dependent, affine in theta_dot^2)."""
         fn, c_b = self.functions, ca.DM(self.c_b)
         m, g = self.robot.mass, self.robot.gravity_acceleration
-        span = th_m - th_p
-        qb, dh, ddh = bezier(alpha, s)
-        pitch = th_p + s * span - ca.dot(c_b, qb)
+        pitch = theta - ca.dot(c_b, qb)
         foot0, _, _ = fn.kinematics(ca.vertcat(0, 0, pitch, qb))
         q = ca.vertcat(-foot0, pitch, qb)  # stance foot at the origin
         # velocity per unit theta_dot: joints h'/span, pitch keeps theta, base keeps the foot

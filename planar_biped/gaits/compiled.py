@@ -1,0 +1,169 @@
+"""Compiled kernels, cached per user: C generated once, built by the system compiler, loaded.
+
+:func:`load_kernel` turns a :class:`~planar_biped.gaits.kernel_form.NodeKernel` (the stance
+zero dynamics at one node) into the same kernel evaluated by a shared library: CasADi
+generates C for its value, Jacobian and Hessian (about 1.5 MB; one function each, called per
+node), ``$CC`` (default ``gcc``) builds it in about 2 s, and the library is kept in the user's
+cache directory (``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
+``~/.cache/planar_biped``) under the sha256 of the package and CasADi versions, the compiler
+flags and the generated source itself. The source holds every number of the robot (URDF
+masses, lengths, leg mapping), so another robot, mapping or discretization gets another
+library and an edited URDF a new one.
+
+- Written atomically (a temporary file in the cache folder, then ``os.replace``), so parallel
+  sweep workers never see a half-written library; they may both build it, harmlessly.
+- Never trusted blindly: a library is used only when its sha256 matches the digest written
+  beside it and its functions agree with the uncompiled kernel at a test point; otherwise it
+  is rebuilt.
+- Without a working compiler the uncompiled kernel is used, with one line on stderr.
+- ``PLANAR_BIPED_COMPILE=0`` skips compiling and the cache altogether (uncompiled kernels).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from planar_biped.gaits.kernel_form import NodeKernel
+
+# -O1 evaluates the Hessians 3.5x faster than -O0 but takes 16 s instead of 2 s to build
+CFLAGS = ("-shared", "-fPIC", "-O0")
+_noticed: set[str] = set()
+
+
+def cache_dir() -> Path:
+    """Where compiled kernels are kept (created on first write)."""
+    if os.environ.get("PLANAR_BIPED_CACHE_DIR"):
+        return Path(os.environ["PLANAR_BIPED_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "planar_biped"
+
+
+def compiling_enabled() -> bool:
+    return os.environ.get("PLANAR_BIPED_COMPILE", "1").strip().lower() not in ("0", "no", "false")
+
+
+def compiler() -> list[str]:
+    """The C compiler command (``$CC``, default gcc) and the flags of a shared library."""
+    return [*shlex.split(os.environ.get("CC") or "gcc"), *CFLAGS]
+
+
+def source(kernel: NodeKernel) -> str:
+    """The C source of the kernel's value, Jacobian and Hessian functions."""
+    generator = ca.CodeGenerator(f"{kernel.name}.c", {"with_header": False})
+    for function in kernel.functions:
+        generator.add(function)
+    return generator.dump()
+
+
+def library_path(kernel: NodeKernel, code: str) -> Path:
+    """The cached library of a kernel's source (see the module docstring for the key)."""
+    parts = [_package_version(), ca.__version__, repr(CFLAGS), code]
+    key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
+    return cache_dir() / f"{kernel.name}-{key[:32]}.so"
+
+
+def _package_version() -> str:
+    try:
+        return importlib.metadata.version("planar_biped")
+    except importlib.metadata.PackageNotFoundError:  # a source tree that is not installed
+        return "unknown"
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _build(code: str, library: Path) -> None:
+    """Compile ``code`` into ``library`` (atomically) and write its digest beside it."""
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as folder:
+        c_file, so_file = Path(folder) / "kernel.c", Path(folder) / "kernel.so"
+        c_file.write_text(code)
+        try:
+            result = subprocess.run(
+                [*compiler(), str(c_file), "-o", str(so_file)], capture_output=True, text=True
+            )
+        except OSError as exc:  # no such compiler
+            raise OSError(str(exc)) from None
+        if result.returncode != 0:
+            lines = result.stderr.strip().splitlines()
+            raise OSError(lines[-1] if lines else f"exit status {result.returncode}")
+        os.replace(so_file, library)
+    _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
+
+
+def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
+    """The kernel evaluated by ``library``, or None when it is missing, altered or wrong."""
+    digest = library.with_suffix(".sha256")
+    if not (library.is_file() and digest.is_file()):
+        return None
+    if digest.read_text().strip() != _digest(library):
+        return None
+    try:
+        functions = [ca.external(f.name(), str(library)) for f in kernel.functions]
+    except RuntimeError:
+        return None
+    return kernel.with_functions(functions) if _agrees(kernel, functions) else None
+
+
+def _agrees(kernel: NodeKernel, functions: list[ca.Function]) -> bool:
+    """The compiled functions give the uncompiled kernel's numbers at a test point."""
+    rng = np.random.default_rng(0)
+    n_u, n_p, n_r, n_t = kernel.sizes
+    u, p = rng.uniform(0.1, 0.5, n_u), rng.uniform(0.1, 0.5, n_p)
+    args = [[u, p], [u, p], [u, p, rng.uniform(-1, 1, n_r + n_t)]]
+    for reference, compiled, a in zip(kernel.functions, functions, args, strict=True):
+        expected = [np.asarray(v) for v in reference.call(a)]
+        got = [np.asarray(v) for v in compiled.call(a)]
+        for e, g in zip(expected, got, strict=True):
+            if e.shape != g.shape or not np.allclose(g, e, rtol=1e-10, atol=1e-10):
+                return False
+    return True
+
+
+def _notice(message: str) -> None:
+    if message not in _noticed:
+        _noticed.add(message)
+        print(f"planar-biped: {message}", file=sys.stderr)
+
+
+def load_kernel(kernel: NodeKernel) -> NodeKernel:
+    """``kernel`` compiled (from the cache, else built into it), or itself as the fallback."""
+    if not compiling_enabled():
+        return kernel
+    code = source(kernel)
+    library = library_path(kernel, code)
+    loaded = _load(kernel, library)
+    if loaded is not None:
+        return loaded
+    try:
+        _build(code, library)
+    except OSError as exc:
+        _notice(f"no working C compiler ({compiler()[0]}: {exc}); using uncompiled kernels")
+        return kernel
+    loaded = _load(kernel, library)
+    if loaded is None:
+        _notice(f"compiled kernel {library} failed its check; using uncompiled kernels")
+        return kernel
+    return loaded

@@ -1,0 +1,207 @@
+"""The kernel form of a gait NLP: per-node kernels differentiated once, the rest by the chain rule.
+
+Most of a gait NLP's arithmetic is the stance zero dynamics at the quadrature nodes. In the
+kernel form each node is one call of a small function K(y, w, p) (:class:`NodeKernel`) of
+
+- y: inputs that are *linear* in the variables x, y_k = Z_k x + z_k (the phase, the span and
+  the Bézier joints and their s-derivatives at node k: Bézier curves are linear in their
+  points, so with the second points lifted to variables every y_k is),
+- w: the node's own variables (its lifted L^2 and its slacks), also linear in x,
+- p: parameters (c_P, mu, the clearance there, ...), not differentiated,
+
+returning the node's constraint *rows* and *terms* c_k that the rest of the NLP, the outer
+function O(x, c), uses (kappa2/kappa1, 1/theta_dot, ...). With u = (y, w) = Zu_k x + z_k the
+derivatives IPOPT needs follow by the chain rule from K's Jacobian D_k and the Hessian of
+Omega_k . K (Omega_k: the rows' multipliers and mu_k = d(lambda . O)/dc_k):
+
+    jac g   = [dO/dx + dO/dc G ; blockdiag(D_rows,k) Zu],      G = blockdiag(D_terms,k) Zu,
+    hess L  = H_xx + H_xc G + G' H_cx + G' H_cc G + sum_k Zu_k' H_K(u_k, Omega_k) Zu_k,
+
+with H the Hessian of lambda . O in (x, c). K's three functions are the same at every node
+(``map``), so their code is small and compiled once (:mod:`planar_biped.gaits.compiled`); the
+outer function is cheap."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class NodeKernel:
+    """K(u, p) -> (rows, terms), u = (y, w), with its rows' names and bounds, and the
+    functions of its Jacobian d(rows, terms)/du and Hessian d2(Omega . (rows, terms))/du2."""
+
+    name: str
+    value: ca.Function  # (u, p) -> (rows, terms)
+    jacobian: ca.Function  # (u, p) -> d(rows; terms)/du, dense
+    hessian: ca.Function  # (u, p, Omega) -> d2(Omega . (rows; terms))/du2, dense
+    row_names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def of(
+        cls,
+        name: str,
+        u: ca.SX,
+        p: ca.SX,
+        rows: ca.SX,
+        terms: ca.SX,
+        row_names: list[str],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> NodeKernel:
+        out = ca.vertcat(rows, terms)
+        omega = ca.SX.sym("omega", out.shape[0])
+        hessian = ca.hessian(ca.dot(omega, out), u)[0]
+        return cls(
+            name,
+            ca.Function(name, [u, p], [rows, terms], ["u", "p"], ["rows", "terms"]),
+            ca.Function(f"{name}_jac", [u, p], [ca.jacobian(out, u)]),
+            ca.Function(f"{name}_hess", [u, p, omega], [hessian]),
+            tuple(row_names),
+            np.asarray(lower, dtype=float),
+            np.asarray(upper, dtype=float),
+        )
+
+    @property
+    def sizes(self) -> tuple[int, int, int, int]:
+        """(inputs u, parameters p, rows, terms)."""
+        v = self.value
+        return v.size1_in(0), v.size1_in(1), v.size1_out(0), v.size1_out(1)
+
+    @property
+    def functions(self) -> list[ca.Function]:
+        return [self.value, self.jacobian, self.hessian]
+
+    def with_functions(self, functions: list[ca.Function]) -> NodeKernel:
+        """The same kernel evaluated by other functions of the same signatures (compiled)."""
+        value, jacobian, hessian = functions
+        return NodeKernel(
+            self.name, value, jacobian, hessian, self.row_names, self.lower, self.upper
+        )
+
+
+@dataclass
+class KernelCall:
+    """One node: u = (y, w) as an expression linear in x, p its parameters, c its terms."""
+
+    kernel: NodeKernel
+    u: ca.SX
+    p: ca.SX
+    terms: ca.SX  # placeholder symbols of the terms
+
+
+def _linear_map(u: ca.SX, x: ca.SX) -> tuple[ca.DM, ca.DM]:
+    """(Z, z) with u = Z x + z; ValueError when u is not linear in x."""
+    J = ca.jacobian(u, x)
+    if ca.depends_on(J, x):
+        raise ValueError("a kernel's inputs must be linear in the variables: lift them")
+    constant = ca.Function("linear_map", [x], [J, u])
+    Z, z = constant(np.zeros(x.shape[0]))
+    return ca.sparsify(Z), z
+
+
+def _blockdiag(stacked: ca.MX, width: int, count: int) -> ca.MX:
+    """The block diagonal of ``count`` horizontally stacked (rows x width) blocks."""
+    return ca.diagcat(*ca.horzsplit(stacked, [width * k for k in range(count + 1)]))
+
+
+def groups(calls: list[KernelCall]) -> list[list[KernelCall]]:
+    """The calls by kernel, kernels in order of first call: the order of the kernels' rows
+    in the constraint vector and of their terms in c."""
+    out: dict[str, list[KernelCall]] = {}
+    for call in calls:
+        out.setdefault(call.kernel.name, []).append(call)
+    return list(out.values())
+
+
+def kernel_derivatives(
+    x: ca.SX,
+    p: ca.SX,
+    f: ca.SX,
+    g_outer: ca.SX,
+    calls: list[KernelCall],
+    loaded: dict[str, NodeKernel],
+) -> tuple[dict, dict]:
+    """The nlpsol problem (MX) and its ``grad_f``, ``jac_g`` and ``hess_lag`` options.
+
+    ``g_outer`` may use the calls' term placeholders; the constraint vector is g_outer, then
+    the kernels' rows (:func:`groups` order). ``loaded`` gives the kernel to evaluate for
+    each kernel name (compiled, or the kernel itself).
+    """
+    n_x, n_p = x.shape[0], p.shape[0]
+    n_out = g_outer.shape[0]
+    grouped = groups(calls)
+    c = ca.vertcat(*[call.terms for group in grouped for call in group])
+
+    # the outer function and its derivatives in w = (x, c) (one SX graph, small)
+    w = ca.vertcat(x, c)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", n_out)
+    lagrangian = lam_f * f + ca.dot(lam_g, g_outer)
+    outer = ca.Function("outer", [x, p, c], [f, g_outer])
+    outer_grad = ca.Function("outer_grad", [x, p, c], [ca.gradient(f, w)])
+    outer_jac = ca.Function("outer_jac", [x, p, c], [ca.jacobian(g_outer, w)])
+    H_ww, mu = ca.hessian(lagrangian, w)
+    outer_hess = ca.Function("outer_hess", [x, p, c, lam_f, lam_g], [H_ww, mu[n_x:]])
+
+    X, P = ca.MX.sym("x", n_x), ca.MX.sym("p", n_p)
+    n_rows = sum(len(gr) * gr[0].kernel.sizes[2] for gr in grouped)
+    LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_out + n_rows)
+    nodes = []  # per group: (kernel, N, Zu, U, node parameters)
+    for group in grouped:
+        kernel = loaded[group[0].kernel.name]
+        n_u, N = kernel.sizes[0], len(group)
+        maps = [_linear_map(call.u, x) for call in group]
+        Zu = ca.DM(ca.vertcat(*[Z for Z, _ in maps]))  # (N n_u) x n_x
+        zu = ca.DM(ca.vertcat(*[z for _, z in maps]))
+        params = ca.Function("node_params", [p], [ca.horzcat(*[call.p for call in group])])
+        U = ca.reshape(ca.mtimes(Zu, X) + zu, n_u, N)
+        nodes.append((kernel, N, Zu, U, params(P)))
+
+    rows, terms, D_rows, D_terms, Zus = [], [], [], [], []
+    for kernel, N, Zu, U, Pn in nodes:
+        n_u, _, n_r, _ = kernel.sizes
+        r, t = kernel.value.map(N)(U, Pn)
+        rows.append(ca.vec(r))
+        terms.append(ca.vec(t))
+        J = kernel.jacobian.map(N)(U, Pn)  # (n_r + n_t) x (N n_u)
+        D_rows.append(_blockdiag(J[:n_r, :], n_u, N) if n_r else None)
+        D_terms.append(_blockdiag(J[n_r:, :], n_u, N))
+        Zus.append(Zu)
+    C = ca.vertcat(*terms)
+    f_mx, g_out = outer(X, P, C)
+    g_mx = ca.vertcat(g_out, *rows)
+    G = ca.vertcat(*[ca.mtimes(D, Zu) for D, Zu in zip(D_terms, Zus, strict=True)])  # dc/dx
+    J_w = outer_jac(X, P, C)
+    kernel_jac = [ca.mtimes(D, Zu) for D, Zu in zip(D_rows, Zus, strict=True) if D is not None]
+    jac = ca.vertcat(J_w[:, :n_x] + ca.mtimes(J_w[:, n_x:], G), *kernel_jac)
+
+    H, mu_c = outer_hess(X, P, C, LF, LG[:n_out])
+    H_xx, H_xc, H_cc = H[:n_x, :n_x], H[:n_x, n_x:], H[n_x:, n_x:]
+    cross = ca.mtimes(H_xc, G)
+    hess = H_xx + cross + cross.T + ca.mtimes(G.T, ca.mtimes(H_cc, G))
+    row, term = n_out, 0
+    for kernel, N, Zu, U, Pn in nodes:
+        n_u, _, n_r, n_t = kernel.sizes
+        omega = ca.vertcat(
+            ca.reshape(LG[row : row + n_r * N], n_r, N),
+            ca.reshape(mu_c[term : term + n_t * N], n_t, N),
+        )
+        row, term = row + n_r * N, term + n_t * N
+        H_u = _blockdiag(kernel.hessian.map(N)(U, Pn, omega), n_u, N)
+        hess = hess + ca.mtimes(Zu.T, ca.mtimes(H_u, Zu))
+    grad_w = outer_grad(X, P, C)
+    grad = grad_w[:n_x] + ca.mtimes(G.T, grad_w[n_x:])
+    problem = {"x": X, "p": P, "f": f_mx, "g": g_mx}
+    options = {
+        "grad_f": ca.Function("nlp_grad_f", [X, P], [f_mx, grad],
+                              ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [X, P], [g_mx, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [X, P, LF, LG], [ca.triu(hess)],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }  # fmt: skip
+    return problem, options
