@@ -6,12 +6,22 @@ the top-level modules here.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 from support.states import HUMAN_URDF
 
 from planar_biped.model.robot import Robot, load_robot
+
+
+@pytest.fixture(scope="session", autouse=True)
+def kernel_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Compiled kernels go to a cache of the test session, never the user's (subprocesses of
+    the tests inherit it)."""
+    folder = tmp_path_factory.mktemp("kernel_cache")
+    os.environ["PLANAR_BIPED_CACHE_DIR"] = str(folder)
+    return folder
 
 
 @pytest.fixture(scope="session")

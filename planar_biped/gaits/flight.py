@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.stance import (
     HEIGHT_TOLERANCE,
@@ -26,6 +27,7 @@ from planar_biped.gaits.stance import (
     constrain_efforts,
     limit_checks,
 )
+from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
 from planar_biped.model.functions import named
@@ -84,6 +86,91 @@ def flight_terms(
     nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0, scale=units.length)
     nlp.constrain("feet above ground in flight", td["foot0"][1], scale=units.length)
     work = ca.sum1(sigma_f) @ ca.DM(Qf.weights)
+    return FlightTerms(td["q"], td["v"], td["foot1"], energy_rate, work)
+
+
+# ---- NLP side, kernel form (gaits.kernel_form) -----------------------------------------
+FLIGHT_ROWS = ["flight slack >= electric power"] * 4
+# the kernel's terms: pitch rate, u (4), electric energy per unit s_f (4), the feet from the
+# centre of mass at zero pitch (2 + 2)
+FLIGHT_RATE, FLIGHT_TORQUE, FLIGHT_ENERGY = 0, slice(1, 5), slice(5, 9)
+FLIGHT_FOOT = (slice(9, 11), slice(11, 13))
+
+
+def flight_kernel(fz: FlightZeroDynamics) -> NodeKernel:
+    """The flight at one quadrature node as a kernel K(u, p) (gaits.kernel_form).
+
+    u = (qb (4), dqb/ds (4), d2qb/ds2 (4), T_f, L_c, sigma_f (4)), p = (s_f, c_P). In flight
+    the torques, the pitch rate and the feet relative to the centre of mass do not depend on
+    the pitch or on where the centre of mass is (a free body in a uniform field), so the
+    kernel evaluates them at zero pitch with the centre of mass at rest at the origin.
+    Rows: sigma_f >= the electric energy per unit s_f (eq. 6), in the robot's units. Terms:
+    the pitch rate [rad/s], u (4) [N m], the energy per unit s_f (4) [J], both feet from the
+    centre of mass at zero pitch (x, z) [m].
+    """
+    units = Scales.of(fz.robot)
+    u_in, p = ca.SX.sym("u", 18), ca.SX.sym("p", 2)
+    qb, dh, ddh, T, L_c, sigma = u_in[0:4], u_in[4:8], u_in[8:12], u_in[12], u_in[13], u_in[14:]
+    zero = ca.DM.zeros(2)
+    o = named(fz.core, p[0], qb, dh, ddh, T, 0.0, zero, zero, L_c)
+    energy = (p[1] * o["u"] ** 2 + o["u"] * o["v"][3:]) * T  # [J] per unit s_f
+    feet = named(fz.functions.kinematics, ca.vertcat(0, 0, 0, qb))
+    relative = [feet[f] - feet["com"] for f in ("foot0", "foot1")]
+    rows = (sigma - energy) / units.energy
+    terms = ca.vertcat(o["pitch_rate"], o["u"], energy, *relative)
+    n = len(FLIGHT_ROWS)
+    return NodeKernel.of(
+        "flight_node", u_in, p, rows, terms, FLIGHT_ROWS, np.zeros(n), np.full(n, np.inf)
+    )
+
+
+def _rotated(pitch, offset):
+    """A body-fixed (x, z) offset [m] at zero pitch, rotated to ``pitch`` [rad] (about +y)."""
+    c, s = ca.cos(pitch), ca.sin(pitch)
+    return ca.vertcat(c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1])
+
+
+def flight_node_terms(
+    nlp: NLP,
+    fz: FlightZeroDynamics,
+    kernel: NodeKernel,
+    Qf: Quadrature,
+    sigma_f: ca.SX,
+    *,
+    alpha_f: ca.SX,
+    T_f: ca.SX,
+    q_lo: ca.SX,
+    com_lo: ca.SX,
+    vcom_lo: ca.SX,
+    L_com: ca.SX,
+    c_P: ca.SX,
+    limits: ImposedLimits | LimitRows | None = None,
+) -> FlightTerms:
+    """:func:`flight_terms` of the kernel form: one kernel call per node (``alpha_f``, ``T_f``
+    and ``L_com`` linear in the variables: lifted); the pitch (the integral of the kernels'
+    pitch rates) and the ballistic centre of mass place the feet."""
+    units = Scales.of(fz.robot)
+    g_vec = ca.DM([0.0, -fz.robot.gravity_acceleration])
+    terms = []
+    for s, sigma in zip(Qf.nodes, ca.horzsplit(sigma_f), strict=True):
+        u = ca.vertcat(*bezier(alpha_f, float(s)), T_f, L_com, sigma)
+        terms.append(nlp.node(kernel, u, ca.vertcat(float(s), c_P)))
+    rates = ca.vertcat(*[t[FLIGHT_RATE] for t in terms])
+    pitch = q_lo[2] + T_f * (ca.DM(Qf.cumulative) @ rates)
+    for k, (s, t) in enumerate(zip(Qf.nodes, terms, strict=True)):
+        time = float(s) * T_f
+        com = com_lo + vcom_lo * time + 0.5 * g_vec * time**2
+        for foot in FLIGHT_FOOT:
+            height = com[1] + _rotated(pitch[k], t[foot])[1]
+            nlp.constrain("feet above ground in flight", height, scale=units.length)
+        if limits is not None:
+            constrain_efforts(limits, fz.robot, t[FLIGHT_TORQUE])
+    pitch_td = q_lo[2] + T_f * ca.dot(ca.DM(Qf.weights), rates)
+    td = named(fz.node, 1.0, alpha_f, T_f, pitch_td, com_lo, vcom_lo, L_com)
+    nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0, scale=units.length)
+    nlp.constrain("feet above ground in flight", td["foot0"][1], scale=units.length)
+    work = ca.sum1(sigma_f) @ ca.DM(Qf.weights)
+    energy_rate = ca.horzcat(*[t[FLIGHT_ENERGY] for t in terms])
     return FlightTerms(td["q"], td["v"], td["foot1"], energy_rate, work)
 
 

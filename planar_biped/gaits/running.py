@@ -38,7 +38,13 @@ from planar_biped.gaits.assemble import (
     torques,
     trajectory_of,
 )
-from planar_biped.gaits.flight import flight_checks, flight_samples, flight_terms
+from planar_biped.gaits.flight import (
+    flight_checks,
+    flight_kernel,
+    flight_node_terms,
+    flight_samples,
+    flight_terms,
+)
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
     GaitProblem,
@@ -70,6 +76,7 @@ from planar_biped.metrics import energy_metrics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.impact import running_touchdown
 from planar_biped.model.robot import Robot
+from planar_biped.model.scales import characteristic_momentum
 
 
 class RunningProblem(GaitProblem):
@@ -97,6 +104,7 @@ class RunningProblem(GaitProblem):
         self.min_flight = min_flight  # [s]
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.flight_quadrature = gauss_legendre(flight_nodes)
+        self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
         self._build()
 
     def _build(self, limited: bool = False) -> NLP:
@@ -140,22 +148,18 @@ class RunningProblem(GaitProblem):
         q_lo, v_lo = lo["q"], lo["v"]
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
-        alpha_f = ca.horzcat(alpha_M, alpha_M + T_f / Mf * v_lo[3:], Af)
+        alpha_f1 = alpha_M + T_f / Mf * v_lo[3:]
+        if self.kernel_form:  # the flight kernels' inputs linear in the variables
+            L_com = nlp.lift("L_com", L_com, scale=characteristic_momentum(robot))
+            alpha_f1 = nlp.lift("alpha_flight_1", alpha_f1)
+        alpha_f = ca.horzcat(alpha_M, alpha_f1, Af)
         constrain_knees(nlp, robot, alpha_f[:, 1], limits)
-        flight = flight_terms(
-            nlp,
-            fz,
-            Qf,
-            sigma_f,
-            alpha_f=alpha_f,
-            T_f=T_f,
-            q_lo=q_lo,
-            com_lo=com_lo,
-            vcom_lo=vcom_lo,
-            L_com=L_com,
-            c_P=c_P,
-            limits=limits,
-        )
+        where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
+                 "vcom_lo": vcom_lo, "L_com": L_com, "c_P": c_P, "limits": limits}  # fmt: skip
+        if self.kernel_form:
+            flight = flight_node_terms(nlp, fz, self.flight_kernel, Qf, sigma_f, **where)
+        else:
+            flight = flight_terms(nlp, fz, Qf, sigma_f, **where)
         q_td, foot1_td = flight.q_touchdown, flight.foot1_touchdown
         post = post_impact(fn, zd, q_td, flight.v_touchdown)
         constrain_impulse(nlp, post.impulse, mu, robot, units.speed)

@@ -34,7 +34,7 @@ from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import named
 from planar_biped.model.robot import Robot
-from planar_biped.model.scales import Scales
+from planar_biped.model.scales import Scales, characteristic_momentum
 
 FORCE_TOLERANCE = 1e-4  # [m g] dense check of the ground force and friction cone
 HEIGHT_TOLERANCE = 1e-4  # [m] dense check: a foot below the ground
@@ -376,9 +376,8 @@ def stance_nodes(
     """One kernel call per quadrature node (``alpha``, ``th_p``, ``th_m`` linear in the
     variables: the second Bézier points lifted), with L^2 at the nodes as variables tied to
     the zero dynamics by :func:`stance_node_terms`."""
-    units = Scales.of(zd.robot)
     N = Q.size
-    L2 = nlp.variable("L2_nodes", N, 1, 0.0, np.inf, scale=units.momentum**2)
+    L2 = nlp.variable("L2_nodes", N, 1, 0.0, np.inf, scale=characteristic_momentum(zd.robot) ** 2)
     span = th_m - th_p
     terms = []
     for k, s in enumerate(Q.nodes):
@@ -407,10 +406,9 @@ def stance_node_terms(
     force and effort constraints (``ends``: (0, :func:`stance_end` there), (1, ...)), and the
     nodes' effort limits on the kernel's torques."""
     robot = zd.robot
-    units = Scales.of(robot)
     span = nodes.span
     target = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ nodes.ratio)
-    nlp.tie("L2_nodes", nodes.L2, target, scale=units.momentum**2)
+    nlp.tie("L2_nodes", nodes.L2, target, scale=characteristic_momentum(robot) ** 2)
     if limits is not None:
         for t in nodes.terms:
             constrain_efforts(limits, robot, t[TORQUE])

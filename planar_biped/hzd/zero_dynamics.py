@@ -163,11 +163,33 @@ class FlightZeroDynamics:
         alpha = ca.SX.sym("alpha_f", 4, degree + 1)
         T, L_c, pitch = ca.SX.sym("T_f"), ca.SX.sym("L_c"), ca.SX.sym("pitch")
         com0, vcom0 = ca.SX.sym("com0", 2), ca.SX.sym("vcom0", 2)
-        qb, dh, ddh = bezier(alpha, s)
+        qb, dh, ddh = ca.SX.sym("qb", 4), ca.SX.sym("dqb_ds", 4), ca.SX.sym("ddqb_ds2", 4)
+        core_in = [s, qb, dh, ddh, T, pitch, com0, vcom0, L_c]
+        self.core = ca.Function(
+            "flight_core",
+            core_in,
+            list(self._core(*core_in)),
+            ["s_f", "qb", "dqb_ds", "ddqb_ds2", "T_f", "pitch", "com0", "vcom0", "L_c"],
+            ["q", "v", "a", "u", "foot0", "foot1", "pitch_rate"],
+        )
+        curves = bezier(alpha, s)
+        rate = self._pitch_rate(curves[0], curves[1] / T, L_c)
+        self.pitch_rate = ca.Function("pitch_rate", [s, alpha, T, L_c], [rate])
+        out = self.core(s, *curves, T, pitch, com0, vcom0, L_c)[:6]
+        self.node = ca.Function(
+            "flight_node",
+            [s, alpha, T, pitch, com0, vcom0, L_c],
+            out,
+            ["s_f", "alpha_f", "T_f", "pitch", "com0", "vcom0", "L_c"],
+            ["q", "v", "a", "u", "foot0", "foot1"],
+        )
+
+    def _core(self, s, qb, dh, ddh, T, pitch, com0, vcom0, L_c):
+        """The flight at s_f = t / T_f with the joints at qb [rad] and their Bézier derivatives
+        in s_f: q, v, a (7), u (4) [N m], the feet (x, z) [m] and the pitch rate [rad/s]."""
         qb_dot, qb_acc = dh / T, ddh / T**2
         rate = self._pitch_rate(qb, qb_dot, L_c)
-        self.pitch_rate = ca.Function("pitch_rate", [s, alpha, T, L_c], [rate])
-        fn = functions
+        fn = self.functions
         g_vec = ca.DM([0.0, -self.robot.gravity_acceleration])
         t = s * T
         com = com0 + vcom0 * t + 0.5 * g_vec * t**2
@@ -183,13 +205,7 @@ class FlightZeroDynamics:
         a = ca.vertcat(a_base, qb_acc)
         u = M[3:, :] @ a + h[3:]
         foot0, foot1, _ = fn.kinematics(q)
-        self.node = ca.Function(
-            "flight_node",
-            [s, alpha, T, pitch, com0, vcom0, L_c],
-            [q, v, a, u, foot0, foot1],
-            ["s_f", "alpha_f", "T_f", "pitch", "com0", "vcom0", "L_c"],
-            ["q", "v", "a", "u", "foot0", "foot1"],
-        )
+        return q, v, a, u, foot0, foot1, rate
 
     def _pitch_rate(self, qb, qb_dot, L_c):
         q = ca.vertcat(0, 0, 0, qb)

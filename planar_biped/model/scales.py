@@ -71,3 +71,11 @@ class Scales:
     @property
     def inertia(self) -> float:  # [kg m^2]
         return self.unit(2, 1, 0)
+
+
+def characteristic_momentum(robot: Robot) -> float:
+    """m l sqrt(g l) [kg m^2/s]: the size of the angular momenta of a gait (l = thigh + shank),
+    the scale of the NLPs' lifted momentum variables."""
+    thigh, shank = robot.segment_lengths()[0]
+    leg = thigh + shank
+    return robot.mass * leg * math.sqrt(robot.gravity_acceleration * leg)
