@@ -1,11 +1,25 @@
-"""Performance of the gait optimizer, measured against a baseline in the same run.
+"""Performance of the gait optimizer: every figure of issue 14 beside its target and the previous
+implementation, timed in the same run.
 
-Prints one ``name: value unit`` per line: wall times of optimal walking and running at 2 m/s
-from the default initial guess (cold) and from the 2.1 m/s neighbour's solution (warm),
-IPOPT iterations, the time of one objective+gradient evaluation (the hot path), the default
-sweep's wall time with 1 and 2 jobs (skipped with --quick), peak memory, and the baseline:
-the same walking NLP solved by SciPy's SLSQP with finite-difference derivatives (as the
-paper's fmincon SQP would), with the speed-up as a ratio. The last line summarises.
+One line per figure: ``name: new | previous | target`` where *new* is the default NLP (the
+kernel form: per-node kernels compiled and cached, ``form="kernel"``) and *previous* the
+condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
+(``form="condensed"``, ``PLANAR_BIPED_NLP=condensed`` for a whole process). The figures:
+
+- ``process_second_run``: ``planar-biped optimize walking --speed 2 --out FILE`` as a fresh
+  process with the kernel cache filled (median of 3; 1 with --quick);
+- ``process_first_run``: the same with an empty cache (the kernels are built into it);
+- ``walking_solve_cold`` / ``_warm``, ``running_solve_cold`` / ``_warm``: IPOPT at 2 m/s from
+  the default guess, and from the 2.1 m/s solution with its multipliers (the NLP and its IPOPT
+  instance built beforehand);
+- ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, default starts, maneuvers) with 2
+  jobs, a fresh process (skipped with --quick);
+- ``peak_memory``: the peak resident memory of one optimize process;
+- the baseline: the condensed walking NLP solved by SciPy's SLSQP with finite differences (as
+  the paper's fmincon SQP would), time-limited.
+
+Timings on a shared machine are noisy: old and new are measured interleaved, and only this
+script (never a test) judges performance.
 
     python benchmarks/run.py [--quick]
 """
@@ -13,8 +27,9 @@ paper's fmincon SQP would), with the speed-up as a ratio. The last line summaris
 from __future__ import annotations
 
 import argparse
-import resource
+import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -22,75 +37,122 @@ import time
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import minimize
 
 from planar_biped.defaults import DEFAULT_C_P
-from planar_biped.gaits.optimize import optimize_gait, problem_for
+from planar_biped.gaits.optimize import problem_for
 
-TARGETS = {  # issue 8, on a 2-core machine
-    "walking_cold": 1.0,
-    "walking_warm": 0.3,
-    "running_cold": 3.0,
-    "running_warm": 1.0,
-    "sweep_2_jobs": 30.0,
-    "speedup": 10.0,
+TARGETS = {  # issue 14, on a 2-core machine: [s], or [MiB] for memory
+    "process_second_run": 1.0,
+    "process_first_run": 6.0,
+    "walking_solve_cold": 0.3,
+    "walking_solve_warm": 0.1,
+    "running_solve_cold": 0.8,
+    "running_solve_warm": 0.3,
+    "sweep_2_jobs": 10.0,
+    "peak_memory": 512.0,
 }
+# runs one CLI command and prints its peak resident memory [KiB] as the last line of stderr
+PROCESS = (
+    "import resource, sys\n"
+    "from planar_biped.cli import main\n"
+    "status = main(sys.argv[1:])\n"
+    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+    "sys.exit(status)\n"
+)
 
 
-def report(name: str, value: float, unit: str) -> None:
-    print(f"{name}: {value:.4g} {unit}", flush=True)
+def report(name: str, new: float, previous: float | None, unit: str = "s") -> None:
+    """``name: new | previous | target`` and whether the target is met."""
+    target = TARGETS.get(name)
+    old = "-" if previous is None else f"{previous:.3g} {unit}"
+    goal = "" if target is None else f" | target <= {target:g} {unit}"
+    verdict = "" if target is None else ("  met" if new <= target else "  MISSED")
+    print(f"{name}: {new:.3g} {unit} | previous {old}{goal}{verdict}", flush=True)
 
 
-def timed(fn):
+def process(args: list[str], env: dict) -> tuple[float, float]:
+    """(wall time [s], peak memory [MiB]) of one fresh CLI process."""
+    start = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", PROCESS, *args], env=env, capture_output=True,
+                         text=True, check=True)  # fmt: skip
+    return time.perf_counter() - start, int(out.stderr.strip().splitlines()[-1]) / 1024
+
+
+def process_figures(results: dict, repeats: int) -> None:
+    folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
+    args = ["optimize", "walking", "--speed", "2", "--out", os.path.join(folder, "w.json")]
+    cache = os.path.join(folder, "cache")
+    new = dict(os.environ, PLANAR_BIPED_CACHE_DIR=cache, PLANAR_BIPED_NLP="kernel")
+    old = dict(os.environ, PLANAR_BIPED_NLP="condensed")
+    try:
+        first, memory = process(args, new)  # an empty cache: the kernels are built
+        walls = {"new": [], "old": []}
+        peaks = {"new": [memory], "old": []}
+        for _ in range(repeats):  # interleaved
+            for kind, env in (("new", new), ("old", old)):
+                wall, peak = process(args, env)
+                walls[kind].append(wall)
+                peaks[kind].append(peak)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    previous = statistics.median(walls["old"])
+    results["process_second_run"] = statistics.median(walls["new"])
+    results["process_first_run"] = first
+    results["peak_memory"] = max(peaks["new"])
+    report("process_second_run", results["process_second_run"], previous)
+    report("process_first_run", first, previous)
+    report("peak_memory", results["peak_memory"], max(peaks["old"]), "MiB")
+
+
+def solve_figures(results: dict, gaits: tuple[str, ...], previous: bool) -> None:
+    """Cold and warm IPOPT times at 2 m/s, new and (when asked) previous, interleaved."""
+    for gait in gaits:
+        forms = ("kernel", "condensed") if previous else ("kernel",)
+        times: dict = {}
+        for form in forms:
+            problem = problem_for("human_five_link", gait, form=form)
+            neighbour, _ = problem.solve(2.1, c_P=DEFAULT_C_P)  # builds the cold IPOPT too
+            warm = {"guess": neighbour.x, "multipliers": neighbour.warm_start()}
+            problem.solve(2.0, c_P=DEFAULT_C_P, **warm)  # builds the warm IPOPT
+            cold_run, t_cold = _timed(lambda p=problem: p.solve(2.0, c_P=DEFAULT_C_P))
+            warm_run, t_warm = _timed(lambda p=problem, w=warm: p.solve(2.0, c_P=DEFAULT_C_P, **w))
+            times[form] = (t_cold, t_warm, cold_run[0], warm_run[0])
+        new = times["kernel"]
+        old = times.get("condensed")
+        results[f"{gait}_solve_cold"], results[f"{gait}_solve_warm"] = new[0], new[1]
+        report(f"{gait}_solve_cold", new[0], old and old[0])
+        report(f"{gait}_solve_warm", new[1], old and old[1])
+        for label, k in (("cold", 2), ("warm", 3)):
+            print(f"{gait}_{label}_iterations: {new[k].iterations} | previous "
+                  f"{old[k].iterations if old else '-'}")  # fmt: skip
+        per_iteration = new[0] / max(new[2].iterations, 1)
+        old_per_iteration = old[0] / max(old[2].iterations, 1) if old else None
+        report(f"{gait}_time_per_iteration", 1e3 * per_iteration,
+               old_per_iteration and 1e3 * old_per_iteration, "ms")  # fmt: skip
+        cots = f"{new[2].objective:.10f}" + (f" | previous {old[2].objective:.10f}" if old else "")
+        print(f"{gait}_nlp_cot: {cots}")
+        if old:
+            relative = abs(new[2].objective - old[2].objective) / abs(old[2].objective)
+            print(f"{gait}_cot_relative_difference: {relative:.2g} | target <= 1e-06")
+
+
+def _timed(fn):
     start = time.perf_counter()
     out = fn()
     return out, time.perf_counter() - start
 
 
-def optimizer_figures(results: dict) -> None:
-    for gait in ("walking", "running"):
-        problem_for("human_five_link", gait)  # build the NLP once (not part of the times)
-        optimize_gait(gait, 1.9)  # ... and its cold-start IPOPT instance
-        cold, t_cold = timed(lambda g=gait: optimize_gait(g, 2.0))
-        warm_ref = optimize_gait(gait, 2.1)
-        optimize_gait(gait, 2.0, warm_start=warm_ref)  # builds the warm-start solver once
-        warm, t_warm = timed(lambda g=gait, w=warm_ref: optimize_gait(g, 2.0, warm_start=w))
-        results[f"{gait}_cold"], results[f"{gait}_warm"] = t_cold, t_warm
-        report(f"{gait}_cold_wall", t_cold, "s")
-        report(f"{gait}_cold_iterations", cold.solver["iterations"], "")
-        report(f"{gait}_warm_wall", t_warm, "s")
-        report(f"{gait}_warm_iterations", warm.solver["iterations"], "")
-        report(f"{gait}_cot", cold.metrics["cot"], "")
+def baseline(budget: float) -> None:
+    """SLSQP with finite differences on the condensed walking NLP (objective, constraints)."""
+    from scipy.optimize import minimize
 
-
-def hot_path(results: dict) -> None:
-    problem = problem_for("human_five_link", "walking")
+    problem = problem_for("human_five_link", "walking", form="condensed")
     nlp = problem.nlp
-    p = nlp.p
-    fg = ca.Function("fg", [nlp.x, p], [nlp.objective, ca.gradient(nlp.objective, nlp.x)])
-    x0 = problem.guess(2.0)
-    params = np.array([2.0, DEFAULT_C_P, 0.8])
-    n = 200
-    _, t = timed(lambda: [fg(x0, params) for _ in range(n)])
-    report("objective_gradient_eval", 1e3 * t / n, "ms")
-    g = ca.Function("g", [nlp.x, p], [nlp.g])
-    _, t = timed(lambda: [g(x0, params) for _ in range(n)])
-    report("constraints_eval", 1e3 * t / n, "ms")
-
-
-def baseline(results: dict, budget: float) -> None:
-    """SLSQP with finite differences on the same NLP (objective and constraints only)."""
-    problem = problem_for("human_five_link", "walking")
-    nlp = problem.nlp
-    p = nlp.p
-    f = ca.Function("f", [nlp.x, p], [nlp.objective])
-    g = ca.Function("g", [nlp.x, p], [nlp.g])
+    f = ca.Function("f", [nlp.x, nlp.p], [nlp.objective])
+    g = ca.Function("g", [nlp.x, nlp.p], [nlp.g])
     params = np.array([2.0, DEFAULT_C_P, 0.8])
     x_lo, x_hi, lo, hi = nlp.bounds
     eq = np.isclose(lo, hi)
-
-    def fun(x):
-        return float(f(x, params))
 
     def g_all(x):
         return np.asarray(g(x, params)).ravel()
@@ -112,55 +174,54 @@ def baseline(results: dict, budget: float) -> None:
 
     x0 = np.clip(problem.guess(2.0), x_lo, x_hi)
     try:
-        out = minimize(fun, x0, method="SLSQP", bounds=bounds, constraints=constraints,
-                       callback=callback, options={"maxiter": 500, "ftol": 1e-8})  # fmt: skip
-        converged, value = bool(out.success), float(out.fun)
+        out = minimize(lambda x: float(f(x, params)), x0, method="SLSQP", bounds=bounds,
+                       constraints=constraints, callback=callback,
+                       options={"maxiter": 500, "ftol": 1e-8})  # fmt: skip
+        converged = bool(out.success)
     except StopIteration:
-        converged, value = False, float("nan")
+        converged = False
     wall = time.perf_counter() - start
-    report("baseline_fd_slsqp_wall", wall, "s")
-    report("baseline_fd_slsqp_iterations", iterations[0], "")
-    report("baseline_fd_slsqp_converged", float(converged), "(1 = yes)")
-    report("baseline_fd_slsqp_cot", value, "")
-    results["baseline"] = wall
-    results["baseline_converged"] = converged
-    results["speedup"] = wall / results["walking_cold"]
-    note = "" if converged else " (lower bound: the baseline was stopped unconverged)"
-    report("speedup_vs_baseline", results["speedup"], "x" + note)
+    state = "converged" if converged else f"stopped unconverged at the {budget:g} s budget"
+    print(f"baseline_fd_slsqp_walking: {wall:.3g} s, {iterations[0]} iterations, {state}")
 
 
 def sweep_figures(results: dict) -> None:
-    """The default sweep as a user runs it: a fresh process (NLPs built inside it)."""
-    for jobs in (1, 2):
+    """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous."""
+    times = {}
+    for kind, form in (("new", "kernel"), ("old", "condensed")):
         folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
+        env = dict(os.environ, PLANAR_BIPED_NLP=form)
         command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out", folder,
-                   "--jobs", str(jobs)]  # fmt: skip
+                   "--jobs", "2"]  # fmt: skip
         try:
-            _, t = timed(lambda c=command: subprocess.run(c, check=True, capture_output=True))
+            done, times[kind] = _timed(
+                lambda c=command, e=env: subprocess.run(c, capture_output=True, text=True, env=e)
+            )
         finally:
             shutil.rmtree(folder, ignore_errors=True)
-        results[f"sweep_{jobs}_jobs"] = t
-        report(f"sweep_default_{jobs}_jobs", t, "s")
+        if done.returncode != 0:  # a sweep with a failed point: its time is still reported
+            last = (done.stderr.strip().splitlines() or ["?"])[-1]
+            print(f"sweep_2_jobs ({kind}): exit status {done.returncode}: {last}")
+    results["sweep_2_jobs"] = times["new"]
+    report("sweep_2_jobs", times["new"], times["old"])
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="skip the sweeps (< 40 s)")
+    parser.add_argument("--quick", action="store_true",
+                        help="one process run each, previous solves of walking only, no sweep "
+                        "(< 40 s)")  # fmt: skip
     args = parser.parse_args(argv)
     results: dict = {}
     start = time.perf_counter()
-    optimizer_figures(results)
-    hot_path(results)
-    baseline(results, budget=6.0 if args.quick else 120.0)
-    if args.quick:  # a time-limited baseline only bounds the speed-up from below
-        results.pop("speedup")
+    process_figures(results, repeats=1 if args.quick else 3)
+    solve_figures(results, ("walking",), previous=True)
+    solve_figures(results, ("running",), previous=not args.quick)
+    baseline(budget=3.0 if args.quick else 60.0)
     if not args.quick:
         sweep_figures(results)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    report("peak_memory", peak, "MiB")
-    report("benchmark_wall", time.perf_counter() - start, "s")
-    met = [k for k, limit in TARGETS.items() if k in results and (
-        results[k] >= limit if k == "speedup" else results[k] <= limit)]  # fmt: skip
+    print(f"benchmark_wall: {time.perf_counter() - start:.3g} s")
+    met = [k for k in TARGETS if k in results and results[k] <= TARGETS[k]]
     missed = [k for k in TARGETS if k in results and k not in met]
     print(f"summary: {len(met)}/{len(met) + len(missed)} targets met"
           + (f"; missed: {', '.join(missed)}" if missed else ""))  # fmt: skip

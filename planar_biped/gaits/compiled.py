@@ -6,15 +6,15 @@ generates C for its value, Jacobian and Hessian (about 1.5 MB; one function each
 node), ``$CC`` (default ``gcc``) builds it in about 2 s, and the library is kept in the user's
 cache directory (``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
 ``~/.cache/planar_biped``) under the sha256 of the package and CasADi versions, the compiler
-flags and the generated source itself. The source holds every number of the robot (URDF
-masses, lengths, leg mapping), so another robot, mapping or discretization gets another
-library and an edited URDF a new one.
+flags and the kernel's value function itself (serialized; it determines the derivatives and
+their source). It holds every number of the robot (URDF masses, lengths, leg mapping), so
+another robot or mapping gets another library and an edited URDF a new one.
 
 - Written atomically (a temporary file in the cache folder, then ``os.replace``), so parallel
   sweep workers never see a half-written library; they may both build it, harmlessly.
 - Never trusted blindly: a library is used only when its sha256 matches the digest written
-  beside it and its functions agree with the uncompiled kernel at a test point; otherwise it
-  is rebuilt.
+  beside it and its value function agrees with the uncompiled kernel at a test point;
+  otherwise it is rebuilt.
 - Without a working compiler the uncompiled kernel is used, with one line on stderr.
 - ``PLANAR_BIPED_COMPILE=0`` skips compiling and the cache altogether (uncompiled kernels).
 """
@@ -37,6 +37,7 @@ from planar_biped.gaits.kernel_form import NodeKernel
 
 # -O1 evaluates the Hessians 3.5x faster than -O0 but takes 16 s instead of 2 s to build
 CFLAGS = ("-shared", "-fPIC", "-O0")
+SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 _noticed: set[str] = set()
 
 
@@ -65,9 +66,10 @@ def source(kernel: NodeKernel) -> str:
     return generator.dump()
 
 
-def library_path(kernel: NodeKernel, code: str) -> Path:
-    """The cached library of a kernel's source (see the module docstring for the key)."""
-    parts = [_package_version(), ca.__version__, repr(CFLAGS), code]
+def library_path(kernel: NodeKernel) -> Path:
+    """The cached library of a kernel (see the module docstring for the key): its value
+    function, serialized, determines its derivatives and their generated source."""
+    parts = [_package_version(), ca.__version__, repr(CFLAGS), kernel.value.serialize()]
     key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
     return cache_dir() / f"{kernel.name}-{key[:32]}.so"
 
@@ -120,26 +122,25 @@ def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
         return None
     if digest.read_text().strip() != _digest(library):
         return None
+    name = kernel.value.name()
     try:
-        functions = [ca.external(f.name(), str(library)) for f in kernel.functions]
+        functions = [ca.external(f"{name}{suffix}", str(library)) for suffix in SUFFIXES]
     except RuntimeError:
         return None
-    return kernel.with_functions(functions) if _agrees(kernel, functions) else None
+    return kernel.with_functions(functions) if _agrees(kernel, functions[0]) else None
 
 
-def _agrees(kernel: NodeKernel, functions: list[ca.Function]) -> bool:
-    """The compiled functions give the uncompiled kernel's numbers at a test point."""
+def _agrees(kernel: NodeKernel, value: ca.Function) -> bool:
+    """The compiled value function gives the uncompiled kernel's numbers at a test point."""
     rng = np.random.default_rng(0)
-    n_u, n_p, n_r, n_t = kernel.sizes
+    n_u, n_p, _, _ = kernel.sizes
     u, p = rng.uniform(0.1, 0.5, n_u), rng.uniform(0.1, 0.5, n_p)
-    args = [[u, p], [u, p], [u, p, rng.uniform(-1, 1, n_r + n_t)]]
-    for reference, compiled, a in zip(kernel.functions, functions, args, strict=True):
-        expected = [np.asarray(v) for v in reference.call(a)]
-        got = [np.asarray(v) for v in compiled.call(a)]
-        for e, g in zip(expected, got, strict=True):
-            if e.shape != g.shape or not np.allclose(g, e, rtol=1e-10, atol=1e-10):
-                return False
-    return True
+    expected = [np.asarray(v) for v in kernel.value(u, p)]
+    got = [np.asarray(v) for v in value(u, p)]
+    return all(
+        e.shape == g.shape and np.allclose(g, e, rtol=1e-10, atol=1e-10)
+        for e, g in zip(expected, got, strict=True)
+    )
 
 
 def _notice(message: str) -> None:
@@ -152,13 +153,12 @@ def load_kernel(kernel: NodeKernel) -> NodeKernel:
     """``kernel`` compiled (from the cache, else built into it), or itself as the fallback."""
     if not compiling_enabled():
         return kernel
-    code = source(kernel)
-    library = library_path(kernel, code)
+    library = library_path(kernel)
     loaded = _load(kernel, library)
     if loaded is not None:
         return loaded
     try:
-        _build(code, library)
+        _build(source(kernel), library)
     except OSError as exc:
         _notice(f"no working C compiler ({compiler()[0]}: {exc}); using uncompiled kernels")
         return kernel

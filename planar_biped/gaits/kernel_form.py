@@ -29,43 +29,54 @@ import casadi as ca
 import numpy as np
 
 
-@dataclass(frozen=True)
 class NodeKernel:
-    """K(u, p) -> (rows, terms), u = (y, w), with its rows' names and bounds, and the
-    functions of its Jacobian d(rows, terms)/du and Hessian d2(Omega . (rows, terms))/du2."""
+    """K(u, p) -> (rows, terms), u = (y, w), with its rows' names and bounds; the functions of
+    its Jacobian d(rows; terms)/du and of the Hessian d2(Omega . (rows; terms))/du2 are built
+    on first use (a compiled kernel from the cache never needs them)."""
 
-    name: str
-    value: ca.Function  # (u, p) -> (rows, terms)
-    jacobian: ca.Function  # (u, p) -> d(rows; terms)/du, dense
-    hessian: ca.Function  # (u, p, Omega) -> d2(Omega . (rows; terms))/du2, dense
-    row_names: tuple[str, ...]
-    lower: np.ndarray
-    upper: np.ndarray
+    def __init__(
+        self,
+        name: str,
+        value: ca.Function,
+        row_names: list[str] | tuple[str, ...],
+        lower,
+        upper,
+        derivatives: tuple[ca.Function, ca.Function] | None = None,
+    ) -> None:
+        self.name = name
+        self.value = value  # (u, p) -> (rows, terms)
+        self.row_names = tuple(row_names)
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self._derivatives = derivatives
 
     @classmethod
-    def of(
-        cls,
-        name: str,
-        u: ca.SX,
-        p: ca.SX,
-        rows: ca.SX,
-        terms: ca.SX,
-        row_names: list[str],
-        lower: np.ndarray,
-        upper: np.ndarray,
-    ) -> NodeKernel:
-        out = ca.vertcat(rows, terms)
-        omega = ca.SX.sym("omega", out.shape[0])
-        hessian = ca.hessian(ca.dot(omega, out), u)[0]
-        return cls(
-            name,
-            ca.Function(name, [u, p], [rows, terms], ["u", "p"], ["rows", "terms"]),
-            ca.Function(f"{name}_jac", [u, p], [ca.jacobian(out, u)]),
-            ca.Function(f"{name}_hess", [u, p, omega], [hessian]),
-            tuple(row_names),
-            np.asarray(lower, dtype=float),
-            np.asarray(upper, dtype=float),
-        )
+    def of(cls, name: str, u: ca.SX, p: ca.SX, rows: ca.SX, terms: ca.SX, row_names, lower, upper):
+        value = ca.Function(name, [u, p], [rows, terms], ["u", "p"], ["rows", "terms"])
+        return cls(name, value, row_names, lower, upper)
+
+    @property
+    def jacobian(self) -> ca.Function:
+        """(u, p) -> d(rows; terms)/du (sparse)."""
+        return self._derivative_functions()[0]
+
+    @property
+    def hessian(self) -> ca.Function:
+        """(u, p, Omega) -> d2(Omega . (rows; terms))/du2 (sparse)."""
+        return self._derivative_functions()[1]
+
+    def _derivative_functions(self) -> tuple[ca.Function, ca.Function]:
+        if self._derivatives is None:
+            u = ca.SX.sym("u", self.value.size1_in(0))
+            p = ca.SX.sym("p", self.value.size1_in(1))
+            out = ca.vertcat(*self.value(u, p))
+            omega = ca.SX.sym("omega", out.shape[0])
+            hessian = ca.hessian(ca.dot(omega, out), u)[0]
+            self._derivatives = (
+                ca.Function(f"{self.name}_jac", [u, p], [ca.jacobian(out, u)]),
+                ca.Function(f"{self.name}_hess", [u, p, omega], [hessian]),
+            )
+        return self._derivatives
 
     @property
     def sizes(self) -> tuple[int, int, int, int]:
@@ -81,7 +92,7 @@ class NodeKernel:
         """The same kernel evaluated by other functions of the same signatures (compiled)."""
         value, jacobian, hessian = functions
         return NodeKernel(
-            self.name, value, jacobian, hessian, self.row_names, self.lower, self.upper
+            self.name, value, self.row_names, self.lower, self.upper, (jacobian, hessian)
         )
 
 

@@ -30,6 +30,7 @@ from planar_biped.defaults import (
 )
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import GAITS, Gait
+from planar_biped.gaits.problem import check_form, nlp_form
 from planar_biped.model.robot import RobotSpec
 
 BEST_WITHIN = 1e-3  # a start "reached the best" when its cot is within 0.1 % of it
@@ -53,18 +54,22 @@ def problem_for(
     *,
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
+    form: str | None = None,
 ):
-    """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec)."""
+    """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec);
+    ``form``: kernel or condensed (default: ``PLANAR_BIPED_NLP``, else kernel)."""
     spec = RobotSpec.of(robot)
     settings = ProblemSettings(int(degree), int(nodes), float(clearance), float(min_flight))
-    return _problem(spec, spec.load().urdf_sha256, gait, settings)
+    form = check_form(form) if form else nlp_form()
+    return _problem(spec, spec.load().urdf_sha256, gait, settings, form)
 
 
 @lru_cache(maxsize=8)
-def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings):
+def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings, form: str):
     """Keyed on the URDF's content too: an edited URDF gets a new problem."""
     robot = spec.load()
-    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance}
+    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance,
+              "form": form}  # fmt: skip
     if gait == "walking":
         from planar_biped.gaits.walking import WalkingProblem
 

@@ -120,9 +120,13 @@ NLP_FORMS = ("kernel", "condensed")
 def nlp_form() -> str:
     """The gait NLPs' form: ``PLANAR_BIPED_NLP`` = kernel (default: per-node kernels, compiled,
     gaits.kernel_form) or condensed (the previous form: one SX graph differentiated whole)."""
-    form = os.environ.get("PLANAR_BIPED_NLP", "kernel").strip() or "kernel"
+    return check_form(os.environ.get("PLANAR_BIPED_NLP", "kernel").strip() or "kernel")
+
+
+def check_form(form: str) -> str:
+    """``form`` if it is one of :data:`NLP_FORMS`, else BadInput."""
     if form not in NLP_FORMS:
-        raise BadInput(f"PLANAR_BIPED_NLP must be one of {', '.join(NLP_FORMS)}, got {form!r}")
+        raise BadInput(f"the NLP form must be one of {', '.join(NLP_FORMS)}, got {form!r}")
     return form
 
 
@@ -135,7 +139,13 @@ class GaitProblem:
     swing_clearance: float  # [m]
 
     def __init__(
-        self, robot: Robot, *, degree: int, nodes: int, functions: RobotFunctions | None
+        self,
+        robot: Robot,
+        *,
+        degree: int,
+        nodes: int,
+        functions: RobotFunctions | None,
+        form: str | None = None,
     ) -> None:
         """The stance-phase parts both gaits share: the zero dynamics and the quadrature."""
         self.robot = robot
@@ -144,7 +154,7 @@ class GaitProblem:
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
         self.units = Scales.of(robot)  # the NLP's rows and variables in the robot's units
-        self.kernel_form = nlp_form() == "kernel"
+        self.kernel_form = (check_form(form) if form else nlp_form()) == "kernel"
         self.kernel = stance_kernel(self.zd) if self.kernel_form else None
         self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
         # [rad] theta of the standing pose: the stance leg's angle from the vertical is

@@ -95,10 +95,11 @@ class RunningProblem(GaitProblem):
         clearance: float = SWING_CLEARANCE,
         min_flight: float = MIN_FLIGHT,
         functions: RobotFunctions | None = None,
+        form: str | None = None,
     ) -> None:
         if flight_degree < 3:
             raise ValueError("flight Bézier degree must be at least 3")
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, form=form)
         self.flight_degree = flight_degree
         self.swing_clearance = clearance  # [m]
         self.min_flight = min_flight  # [s]

@@ -84,8 +84,9 @@ class WalkingProblem(GaitProblem):
         nodes: int = DEFAULT_NODES,
         clearance: float = SWING_CLEARANCE,
         functions: RobotFunctions | None = None,
+        form: str | None = None,
     ) -> None:
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, form=form)
         self.swing_clearance = clearance  # [m]
         self._build()
 
