@@ -267,8 +267,11 @@ class NLP:
         opts.update(self._options)
         if self._calls and self.kernel_loader is not None:
             problem, derivatives = self._kernel_problem()
-            # no parameter multipliers: they would differentiate the kernels again
-            opts = {**opts, **derivatives, "no_nlp_grad": True, "calc_lam_p": False}
+            # no parameter multipliers: they would differentiate the kernels again; the rows
+            # and variables are in the robot's units already (model.scales), and IPOPT's
+            # gradient-based rescaling on top costs iterations (walking at 2 m/s: 89 vs 51)
+            opts = {"ipopt.nlp_scaling_method": "none", **opts, **derivatives,
+                    "no_nlp_grad": True, "calc_lam_p": False}  # fmt: skip
             return ca.nlpsol("gait", "ipopt", problem, opts)
         if self._fg is None:
             # common subexpression elimination: the nodes repeat kinematics and inertia

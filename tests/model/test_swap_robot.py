@@ -214,8 +214,10 @@ def test_foreign_walking_equals_the_human_optimum(foreign_gait) -> None:
     from support.gaits import optimal_gait
 
     human = optimal_gait("walking", 0.8)
-    for key in ("cot", "step_length", "delta", "u_max"):
+    for key in ("cot", "step_length", "delta"):
         assert foreign_gait.metrics[key] == pytest.approx(human.metrics[key], rel=1e-6), key
+    # the peak torque is a maximum over the samples: IPOPT's tolerance 1e-8 leaves ~1e-6 of it
+    assert foreign_gait.metrics["u_max"] == pytest.approx(human.metrics["u_max"], rel=1e-5)
 
 
 @pytest.mark.slow
