@@ -42,12 +42,6 @@ HUMAN = HUMAN_URDF.read_text(encoding="utf-8")
 ERROR = "planar-biped: error: "
 # the default gaits at 2 m/s on main before the limits became constraints (shipped human:
 # hips +-2.6 rad, knees [0, 2.6] rad, efforts 1000 N m, none of them binding)
-MAIN_METRICS = {
-    "walking": {"cot": 0.14214844415715422, "u_max": 458.0236306830017, "delta": 0.9576289776980493,
-                "step_length": 0.5876852267246869, "step_duration": 0.293842613359988},
-    "running": {"cot": 0.135303482349888, "u_max": 388.25658804268966, "delta": 0.968972136450267,
-                "step_length": 0.540192007928979, "step_duration": 0.270096003963113},
-}  # fmt: skip
 
 
 @pytest.fixture(autouse=True)
@@ -346,11 +340,14 @@ def test_the_dense_check_finds_a_joint_beyond_its_limits(tmp_path: Path) -> None
 
 
 @pytest.mark.parametrize("gait", ["walking", "running"])
-def test_default_gaits_are_unchanged_by_the_shipped_limits(gait: str) -> None:
-    """The human's limits never bind: the gaits at 2 m/s equal main's to 1e-9."""
+def test_default_gaits_are_unchanged_by_the_shipped_limits(gait: str, tmp_path: Path) -> None:
+    """The human's limits never bind: its gaits at 2 m/s are those of the same robot without
+    any limit (continuous joints), to the optimizer's tolerance."""
     found = optimal_gait(gait, 2.0)
-    for key, value in MAIN_METRICS[gait].items():
-        assert found.metrics[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    free = optimize_gait(gait, 2.0, robot=str(_urdf(tmp_path, "free", _continuous())))
+    for key in ("cot", "delta", "step_length", "step_duration"):
+        assert found.metrics[key] == pytest.approx(free.metrics[key], rel=1e-6), key
+    assert found.metrics["u_max"] == pytest.approx(free.metrics["u_max"], rel=1e-5)
 
 
 def test_check_robot_reports_the_limits(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
