@@ -186,8 +186,9 @@ def baseline(budget: float) -> None:
 
 
 def sweep_figures(results: dict) -> None:
-    """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous."""
-    times = {}
+    """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous, and
+    how far the two sweeps' metrics are apart (the same optimum: <= 1e-6)."""
+    times, points = {}, {}
     for kind, form in (("new", "kernel"), ("old", "condensed")):
         folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
         env = dict(os.environ, PLANAR_BIPED_NLP=form)
@@ -197,6 +198,7 @@ def sweep_figures(results: dict) -> None:
             done, times[kind] = _timed(
                 lambda c=command, e=env: subprocess.run(c, capture_output=True, text=True, env=e)
             )
+            points[kind] = _sweep_points(folder)
         finally:
             shutil.rmtree(folder, ignore_errors=True)
         if done.returncode != 0:  # a sweep with a failed point: its time is still reported
@@ -204,6 +206,32 @@ def sweep_figures(results: dict) -> None:
             print(f"sweep_2_jobs ({kind}): exit status {done.returncode}: {last}")
     results["sweep_2_jobs"] = times["new"]
     report("sweep_2_jobs", times["new"], times["old"])
+    common = sorted(set(points["new"]) & set(points["old"]))
+    differences = {key: _difference(points["new"][key], points["old"][key]) for key in common}
+    worst = sorted(differences.items(), key=lambda kv: -kv[1])[:3]
+    within = sum(d <= 1e-6 for d in differences.values())
+    largest = ", ".join(f"{g} {v:g} m/s {d:.2g}" for (g, v), d in worst)
+    print(f"sweep_metrics_vs_previous: {within}/{len(common)} points within 1e-6 (cot, step, "
+          f"u_max); largest: {largest}")  # fmt: skip
+
+
+def _difference(new: dict, old: dict) -> float:
+    """The largest relative difference of cot, step length and peak torque."""
+    keys = ("cot", "step_length", "u_max")
+    return max(abs(new[k] - old[k]) / max(abs(old[k]), 1e-12) for k in keys)
+
+
+def _sweep_points(folder: str) -> dict:
+    """(gait, speed) -> metrics of the converged points of a sweep folder."""
+    from planar_biped.study.results import load_sweep
+
+    doc = load_sweep(folder)
+    return {
+        (gait, point["speed"]): point["metrics"]
+        for gait, rows in doc["gaits"].items()
+        for point in rows
+        if point["converged"]
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

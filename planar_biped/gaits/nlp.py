@@ -7,7 +7,10 @@ violated; solver failure is data (:class:`Solution` with ``converged``, ``status
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -26,6 +29,27 @@ WARM = {  # IPOPT's warm start: start near the barrier's end with the given mult
     "ipopt.warm_start_mult_bound_push": 1e-9,
     "ipopt.warm_start_slack_bound_push": 1e-9,
 }
+
+
+@contextmanager
+def _signals_noted():
+    """The (signal, Python handler) pairs of SIGTERM received meanwhile: CasADi swallows the
+    exception a handler raises inside IPOPT (e.g. a sweep's SIGTERM -> exit status 143)."""
+    received: list = []
+    handler = signal.getsignal(signal.SIGTERM)
+    if not callable(handler) or threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+
+    def note(signum, frame):
+        received.append((signum, handler))
+        handler(signum, frame)
+
+    signal.signal(signal.SIGTERM, note)
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGTERM, handler)
 
 
 @dataclass
@@ -267,11 +291,10 @@ class NLP:
         opts.update(self._options)
         if self._calls and self.kernel_loader is not None:
             problem, derivatives = self._kernel_problem()
-            # no parameter multipliers: they would differentiate the kernels again; the rows
-            # and variables are in the robot's units already (model.scales), and IPOPT's
-            # gradient-based rescaling on top costs iterations (walking at 2 m/s: 89 vs 51)
-            opts = {"ipopt.nlp_scaling_method": "none", **opts, **derivatives,
-                    "no_nlp_grad": True, "calc_lam_p": False}  # fmt: skip
+            # no parameter multipliers: they would differentiate the kernels again. (IPOPT's
+            # gradient-based scaling stays: without it the human at 2 m/s takes 51 instead
+            # of 89 iterations, but RABBIT's run at 1.5 m/s does not converge.)
+            opts = {**opts, **derivatives, "no_nlp_grad": True, "calc_lam_p": False}
             return ca.nlpsol("gait", "ipopt", problem, opts)
         if self._fg is None:
             # common subexpression elimination: the nodes repeat kinematics and inertia
@@ -315,11 +338,15 @@ class NLP:
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()
-        result = solver(**args)
+        with _signals_noted() as received:
+            result = solver(**args)
         wall = time.perf_counter() - start
         stats = solver.stats()
         if stats.get("return_status") == INTERRUPTED:
-            raise KeyboardInterrupt  # CasADi turns Ctrl-C into this status: pass it on
+            # CasADi turns the exception of a signal handler into this status: raise it again
+            for signum, handler in received:
+                handler(signum, None)
+            raise KeyboardInterrupt  # Ctrl-C
         x = np.asarray(result["x"]).ravel()
         g = np.asarray(result["g"]).ravel()
         violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)

@@ -112,7 +112,9 @@ def test_lift_off_force_is_zero_and_flight_curves_continue_the_stance(gait) -> N
     hf0, dhf0, _ = bezier(alpha_f, 0.0)
     np.testing.assert_allclose(hf0, h1, atol=1e-12)
     theta_dot = p["theta_dot_minus"]
-    np.testing.assert_allclose(dhf0 / p["flight_duration"], dh1 / span * theta_dot, rtol=1e-9)
+    # the second flight points are variables tied to the lift-off rates (the kernel form): the
+    # tie holds to IPOPT's constraint tolerance, 1e-8
+    np.testing.assert_allclose(dhf0 / p["flight_duration"], dh1 / span * theta_dot, rtol=1e-8)
     # the lift-off state itself: the last stance sample sits at theta- only to sampling, so
     # check the parameters' lift-off force through the stance node at s = 1
     zd = problem_for("human_five_link", "running").zd
