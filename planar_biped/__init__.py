@@ -5,8 +5,14 @@ model, minimum electric cost of transport (Römer, Bauer, Fidlin), and the walk-
 transition speed. See README.md and docs/.
 """
 
+import os
 from importlib import import_module
 from typing import Any
+
+# The NLPs' linear systems are small: OpenMP threads only oversubscribe the cores (a failing
+# running solve spent 60 % of its time in the kernel with 2 threads, 2.2x slower than with 1).
+# Set before CasADi's IPOPT/MUMPS or NumPy's BLAS start their threads; a user's value stays.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.errors import (

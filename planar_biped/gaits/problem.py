@@ -226,7 +226,9 @@ class GaitProblem:
         if effort_share is None:
             solution = self.nlp.solve(x0, params, multipliers)
             margin = float(self.limit_margin(solution.x, [speed, c_P, mu]))
-            if not margin >= -LIMIT_SLACK:  # the relaxed optimum breaks a URDF limit
+            # the relaxed optimum breaks a URDF limit (a failed relaxed solve has no optimum
+            # to correct: it is the answer, not a start for 1000 more iterations)
+            if solution.converged and not margin >= -LIMIT_SLACK:
                 effort_share, x0 = 1.0, solution.x
         if effort_share is not None:
             params["effort_share"] = effort_share

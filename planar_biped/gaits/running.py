@@ -150,14 +150,14 @@ class RunningProblem(GaitProblem):
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
         alpha_f1 = alpha_M + T_f / Mf * v_lo[3:]
-        if self.kernel_form:  # the flight kernels' inputs linear in the variables
+        if self.flight_kernel is not None:  # the flight kernels' inputs linear in the variables
             L_com = nlp.lift("L_com", L_com, scale=characteristic_momentum(robot))
             alpha_f1 = nlp.lift("alpha_flight_1", alpha_f1)
         alpha_f = ca.horzcat(alpha_M, alpha_f1, Af)
         constrain_knees(nlp, robot, alpha_f[:, 1], limits)
         where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
                  "vcom_lo": vcom_lo, "L_com": L_com, "c_P": c_P, "limits": limits}  # fmt: skip
-        if self.kernel_form:
+        if self.flight_kernel is not None:
             flight = flight_node_terms(nlp, fz, self.flight_kernel, Qf, sigma_f, **where)
         else:
             flight = flight_terms(nlp, fz, Qf, sigma_f, **where)

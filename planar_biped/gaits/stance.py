@@ -377,7 +377,7 @@ def stance_nodes(
     variables: the second Bézier points lifted), with L^2 at the nodes as variables tied to
     the zero dynamics by :func:`stance_node_terms`."""
     N = Q.size
-    L2 = nlp.variable("L2_nodes", N, 1, 0.0, np.inf, scale=characteristic_momentum(zd.robot) ** 2)
+    L2 = nlp.variable("L2_nodes", N, 1, scale=characteristic_momentum(zd.robot) ** 2)
     span = th_m - th_p
     terms = []
     for k, s in enumerate(Q.nodes):
