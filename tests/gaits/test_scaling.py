@@ -14,11 +14,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from support.urdfs import similar_human
 
 from planar_biped.gaits.optimize import optimize_gait, problem_for
 from planar_biped.model.robot import RobotSpec
 from planar_biped.model.scales import Scales
-from tests.support.urdfs import similar_human
 
 FACTORS = (10.0, 0.1)
 
