@@ -14,7 +14,8 @@ function O(x, c), uses (kappa2/kappa1, 1/theta_dot, ...). With u = (y, w) = Zu_k
 derivatives IPOPT needs follow by the chain rule from K's Jacobian D_k and the Hessian of
 Omega_k . K (Omega_k: the rows' multipliers and mu_k = d(lambda . O)/dc_k):
 
-    jac g   = [dO/dx + dO/dc G ; blockdiag(D_rows,k) Zu],      G = blockdiag(D_terms,k) Zu,
+    grad f  = dO_f/dx + G' dO_f/dc,                            G = blockdiag(D_terms,k) Zu,
+    jac g   = [dO/dx + dO/dc G ; blockdiag(D_rows,k) Zu],
     hess L  = H_xx + H_xc G + G' H_cx + G' H_cc G + sum_k Zu_k' H_K(u_k, Omega_k) Zu_k,
 
 with H the Hessian of lambda . O in (x, c). K's three functions are the same at every node
