@@ -102,7 +102,7 @@ class NLP:
         self._objective: ca.SX | None = None
         self._calls: list[KernelCall] = []
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
-        self._inlined: ca.Function | None = None
+        self._kernel_built: tuple[dict, dict] | None = None  # the kernel form's problem
         # the kernel to evaluate in the solver (e.g. compiled): kernel -> kernel; None: the
         # condensed form, every kernel call inlined into one SX graph differentiated whole
         self.kernel_loader = None
@@ -152,7 +152,6 @@ class NLP:
         returned placeholders stand for its terms in later expressions."""
         terms = ca.SX.sym(f"{kernel.name}_{len(self._calls)}", kernel.sizes[3])
         self._calls.append(KernelCall(kernel, ca.vec(u), ca.vec(p), terms))
-        self._inlined = None
         return terms
 
     def tie(self, name: str, variable: ca.SX, target: ca.SX, scale: float = 1.0) -> None:
@@ -305,7 +304,7 @@ class NLP:
 
     def _kernel_problem(self) -> tuple[dict, dict]:
         """The kernel form's problem and derivative functions (built once)."""
-        if getattr(self, "_kernel_built", None) is None:
+        if self._kernel_built is None:
             kernels = {c.kernel.name: c.kernel for c in self._calls}
             loaded = {name: self.kernel_loader(k) for name, k in kernels.items()}
             problem, options = kernel_derivatives(
