@@ -234,7 +234,8 @@ def _alive(pid: int) -> bool:
 
 
 def _sweep_with_workers(out: Path) -> tuple[subprocess.Popen, set[int]]:
-    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.8,2.0,2.2",
+    # 17 walking speeds: long enough to be interrupted in its gait loop (one takes ~1 s)
+    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.0:2.6:0.1",
            "--gaits", "walking", "--jobs", "2", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(), text=True
@@ -267,6 +268,7 @@ def test_sigkill_of_a_sweep_leaves_no_worker_alive(tmp_path: Path) -> None:
 def test_sigterm_of_a_sweep_with_workers_exits_promptly(tmp_path: Path) -> None:
     """On main SIGTERM took 25 s (the running optimizations finished first): now seconds."""
     proc, kids = _sweep_with_workers(tmp_path / "s")
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
     start = time.perf_counter()
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)

@@ -402,20 +402,26 @@ def _sweep(
         signum = getattr(stop, "signum", signal.SIGINT)
     finally:
         executor.close(stop=interrupted)
+    transition_point, reason = None, "the sweep was interrupted"
+    try:  # SIGTERM stays an interrupt while the table, figures and maneuvers are written
+        transition_point, reason = transition(points)
+        write_summary(out, points, spec, model, c_P, mu, speeds)
+        if not interrupted:
+            write_table(out, done_gaits, c_P)
+            if figures:
+                from planar_biped.plots import sweep_figures
+
+                sweep_figures(out, points, done_gaits, transition_point, model)
+            if maneuvers:
+                from planar_biped.study.maneuvers import write_maneuvers
+
+                write_maneuvers(out, done_gaits, transition_point, say)
+    except KeyboardInterrupt as stop:
+        interrupted = True
+        signum = getattr(stop, "signum", signal.SIGINT)
+    finally:
         if in_main_thread():
             signal.signal(signal.SIGTERM, previous)
-    transition_point, reason = transition(points)
-    write_summary(out, points, spec, model, c_P, mu, speeds)
-    if not interrupted:
-        write_table(out, done_gaits, c_P)
-        if figures:
-            from planar_biped.plots import sweep_figures
-
-            sweep_figures(out, points, done_gaits, transition_point, model)
-        if maneuvers:
-            from planar_biped.study.maneuvers import write_maneuvers
-
-            write_maneuvers(out, done_gaits, transition_point, say)
     result = SweepResult(out, points, transition_point, reason, computed, reused, interrupted)
     if interrupted:
         raise SweepInterrupted(result, signum)
