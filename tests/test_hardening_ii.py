@@ -85,10 +85,10 @@ def test_stance_integration_ends_in_seconds_when_theta_dot_vanishes(robot: Robot
     p = gait.parameters
     alpha = np.asarray(p["alpha"])
     start = time.perf_counter()
-    duration, ode = stance_in_time(problem.zd, alpha, p["theta_plus"], p["theta_minus"], 1.0)
+    duration, clock = stance_in_time(problem.zd, alpha, p["theta_plus"], p["theta_minus"], 1.0)
     assert time.perf_counter() - start < 10.0
     assert duration is None
-    assert ode.y[1, -1] == pytest.approx(0.0, abs=1e-6)  # stopped where L = 0
+    assert clock.L[-1] == pytest.approx(0.0, abs=1e-6)  # stopped where L = 0
 
 
 @pytest.mark.parametrize("L_plus", [0.0, -5.0])

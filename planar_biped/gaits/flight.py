@@ -5,7 +5,7 @@ ballistic and the angular momentum about it constant, which gives the pitch
 (:class:`~planar_biped.hzd.zero_dynamics.FlightZeroDynamics`). NLP side
 (:func:`flight_terms`): the pitch by quadrature of its rate, the feet above the ground, the
 electric energy through slacks, and the touchdown state. Sampling side
-(:func:`flight_samples`, :func:`flight_checks`): the pitch integrated in time and the phase
+(:func:`flight_samples`, :func:`flight_checks`): the pitch by quadrature of its rate and the phase
 sampled with the same formulas, then re-checked densely.
 """
 
@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP
@@ -28,6 +27,7 @@ from planar_biped.gaits.stance import (
     limit_checks,
 )
 from planar_biped.hzd.bezier import bezier
+from planar_biped.hzd.clock import cumulative_simpson, hermite
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
 from planar_biped.model.functions import named
@@ -175,16 +175,20 @@ def flight_node_terms(
 
 
 # ---- sampling side ----------------------------------------------------------------
+PITCH_PHASES = 1001  # phases of the pitch's quadrature in flight (2 M + 1)
+
+
 def flight_samples(fz: FlightZeroDynamics, orbit: RunningOrbit, q_lo, com0, vcom0, s):
-    """q, v, a, u and both feet at flight phases s_f = t / T_f in [0, 1]."""
+    """q, v, a, u and both feet at flight phases s_f = t / T_f in [0, 1]; the pitch is the
+    integral of its rate (L_c constant), by Simpson on :data:`PITCH_PHASES` phases."""
     T, L_c, alpha_f = orbit.flight_duration, orbit.L_com, orbit.alpha_flight
 
-    def rate(_t: float, _y: np.ndarray) -> list[float]:
-        return [T * float(fz.pitch_rate(_t, alpha_f, T, L_c))]
-
-    pitch = solve_ivp(
-        rate, (0.0, 1.0), [q_lo[2]], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True
-    ).sol(s)[0]
+    grid = np.linspace(0.0, 1.0, PITCH_PHASES)
+    m = len(grid)
+    rate = T * np.asarray(fz.pitch_rate.map(m)(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c))
+    rate = rate.ravel()  # d pitch / d s_f [rad]
+    pitch_grid = q_lo[2] + cumulative_simpson(rate, 1.0 / (m - 1))
+    pitch = hermite(grid, pitch_grid, rate, np.asarray(s, dtype=float))
     n = len(s)
     out = fz.node.map(n)(
         s[None, :],

@@ -285,6 +285,7 @@ class NLP:
             "ipopt.constr_viol_tol": 1e-8,
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
+            "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
             **mode,
         }
         opts.update(self._options)
@@ -313,17 +314,26 @@ class NLP:
             self._kernel_built = (problem, options)
         return self._kernel_built
 
-    def _solver_for(self, kind: str) -> ca.Function:
-        if kind not in self._solvers:
-            self._solvers[kind] = self._ipopt(COLD if kind == "cold" else WARM)
-        return self._solvers[kind]
+    def _solver_for(self, kind: str, max_iterations: int | None) -> ca.Function:
+        key = (kind, max_iterations)
+        if key not in self._solvers:
+            mode = dict(COLD if kind == "cold" else WARM)
+            if max_iterations is not None:
+                mode["ipopt.max_iter"] = int(max_iterations)
+            self._solvers[key] = self._ipopt(mode)
+        return self._solvers[key]
 
     def solve(
-        self, guess: np.ndarray, params: dict[str, float], multipliers: dict | None = None
+        self,
+        guess: np.ndarray,
+        params: dict[str, float],
+        multipliers: dict | None = None,
+        max_iterations: int | None = None,
     ) -> Solution:
         """Run IPOPT from ``guess``; with ``multipliers`` ({"lam_x", "lam_g"} of a neighbouring
         solution) a warm start: small initial barrier, the multipliers kept (2-3x fewer
-        iterations along a speed continuation)."""
+        iterations along a speed continuation). ``max_iterations``: IPOPT's iteration
+        limit for this solve (default 1000)."""
         if not hasattr(self, "_solvers"):
             self.build()
         p = np.array([params[n] for n in self._param_names], dtype=float)
@@ -333,7 +343,7 @@ class NLP:
         n_x, n_g = len(x0), len(self._g_lo)
         warm = bool(multipliers) and len(multipliers["lam_x"]) == n_x
         warm = warm and len(multipliers["lam_g"]) == n_g
-        solver = self._solver_for("warm" if warm else "cold")
+        solver = self._solver_for("warm" if warm else "cold", max_iterations)
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()

@@ -25,6 +25,7 @@ from planar_biped.defaults import (
     DEFAULT_ROBOT,
     MAX_CONTINUATION,
     MIN_FLIGHT,
+    RANDOM_START_ITERATIONS,
     SWING_CLEARANCE,
     ProblemSettings,
 )
@@ -107,8 +108,9 @@ def optimize_gait(
     ``also_cold`` also solves from the default guess and keeps the cheaper converged gait
     (local optima). ``starts`` > 1 also solves from ``starts - 1`` seeded random initial
     guesses (:meth:`random_guess`: step length, trunk pitch, knee flexions, swing-leg
-    retraction) and keeps the cheapest converged gait; its ``solver`` record says how many
-    starts converged and how many reached the best cot within 0.1 %. Raises OptimizationFailed
+    retraction), each given :data:`RANDOM_START_ITERATIONS` IPOPT iterations, and keeps the
+    cheapest converged gait; its ``solver`` record says how many starts converged and how
+    many reached the best cot within 0.1 %. Raises OptimizationFailed
     (with ``.best``) when no start converges or the dense feasibility check fails.
     """
     if gait not in GAITS:
@@ -181,7 +183,8 @@ def _multi_start(
     tried = [first]
     for k in range(1, starts):
         rng = np.random.default_rng([seed, k])
-        tried.append(solve(speed, guess=problem.random_guess(speed, rng)))
+        guess = problem.random_guess(speed, rng)
+        tried.append(solve(speed, guess=guess, max_iterations=RANDOM_START_ITERATIONS))
     best = first
     for gait in tried[1:]:
         best = _better(best, gait)
@@ -191,6 +194,7 @@ def _multi_start(
     record = {
         "starts": starts,
         "seed": seed,
+        "random_start_iterations": RANDOM_START_ITERATIONS,
         "starts_converged": len(cots),
         "starts_at_best": sum(c <= best.metrics["cot"] * (1 + BEST_WITHIN) for c in cots),
         "start_cots": cots,

@@ -357,13 +357,13 @@ class RunningProblem(GaitProblem):
         robot, zd, fz = self.robot, self.zd, self.fz
         args = (zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
         reasons: list[str] = []
-        T_s, ode = stance_in_time(*args, orbit.L_plus)
+        T_s, clock = stance_in_time(*args, orbit.L_plus)
         if T_s is None:
             reasons.append("the stance zero dynamics do not reach theta- (theta_dot vanishes)")
-            T_s = float(ode.t[-1])
+            T_s = float(clock.end)
         T_f = orbit.flight_duration
         t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
-        stance = stance_samples(*args, ode, t_stance)
+        stance = stance_samples(*args, clock, t_stance)
         q_lo, v_lo = stance["q"][-1], stance["v"][-1]
         com0, vcom0 = robot.com(q_lo), robot.com_velocity(q_lo, v_lo)
         s_flight = np.linspace(0.0, 1.0, DENSE_SAMPLES // 2)
@@ -403,7 +403,7 @@ class RunningProblem(GaitProblem):
         t_stance_file = np.linspace(0.0, T_s, FILE_SAMPLES - n_flight)
         s_flight_file = np.linspace(0.0, 1.0, n_flight + 1)[1:]
         parts = [
-            stance_samples(*args, ode, t_stance_file),
+            stance_samples(*args, clock, t_stance_file),
             flight_samples(fz, orbit, q_lo, com0, vcom0, s_flight_file),
         ]
         t = np.concatenate([t_stance_file, T_s + T_f * s_flight_file])

@@ -11,9 +11,9 @@ and the electric energy per unit theta, c_P u^2 / theta_dot + u . dq_b/dtheta, b
 below by slack variables sigma (so max(., 0) of eq. 6 is exact at the optimum).
 
 Sampling side (:func:`stance_in_time`, :func:`stance_samples`, :func:`stance_checks`): the zero
-dynamics theta_dot = kappa1 L, L_dot = kappa2 (eq. 4) integrated in time (adaptive
-Runge-Kutta, tight tolerances) from the post-impact state to theta-, the step sampled on the
-zero-dynamics manifold with the optimizer's own formulas, and the constraints re-checked on
+dynamics theta_dot = kappa1 L, L_dot = kappa2 (eq. 4) followed in time from the post-impact
+state to theta- (quadrature in the phase on 2001 phases, :mod:`planar_biped.hzd.clock`), the
+step sampled on the zero-dynamics manifold with the optimizer's own formulas, and the constraints re-checked on
 the dense samples.
 """
 
@@ -23,13 +23,13 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed, RobotModelError
 from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP
 from planar_biped.hzd.bezier import bezier
+from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import named
@@ -427,87 +427,50 @@ def stance_node_terms(
 
 
 # ---- sampling side ----------------------------------------------------------------
-MAX_STANCE_TIMES = 50.0  # [in units of sqrt(leg / g)] longest stance the integration follows
-MAX_RHS_EVALUATIONS = 200_000  # work bound of one stance integration (a few seconds)
+MAX_STANCE_TIMES = 50.0  # [in units of sqrt(leg / g)] longest stance the clock follows
+CLOCK_PHASES = 2001  # phases of the stance clock's quadrature (2 M + 1)
 
 
-class _TooMuchWork(Exception):
-    """The stance integration exceeded :data:`MAX_RHS_EVALUATIONS` (stiff or degenerate)."""
+def stance_in_time(
+    zd: StanceZeroDynamics, alpha, th_p: float, th_m: float, L_plus: float
+) -> tuple[float | None, PhaseClock]:
+    """The stance from (theta+, L+ [kg m^2/s]) to theta- in time, by quadrature in the phase
+    (:func:`~planar_biped.hzd.clock.phase_clock`, eq. 5 and t = int d theta / theta_dot).
 
-
-def stance_in_time(zd: StanceZeroDynamics, alpha, th_p: float, th_m: float, L_plus: float):
-    """Integrate (theta, L) from (theta+, L+ [kg m^2/s]) until theta = theta-.
-
-    Returns (duration [s] or None, ode): None when theta_dot vanishes first (L reaches 0:
+    Returns (duration [s] or None, clock): None when theta_dot vanishes first (L reaches 0:
     the robot falls back) or the stance outlasts :data:`MAX_STANCE_TIMES` sqrt(leg / g).
-    Every integration is bounded in time and work: it ends in seconds whatever the orbit.
+    The work is fixed (:data:`CLOCK_PHASES` evaluations of kappa1, kappa2) whatever the orbit.
 
     Raises:
-        OptimizationFailed: nothing to sample (the dynamics never leave theta+, or the
-            integration needed more than :data:`MAX_RHS_EVALUATIONS` evaluations).
+        OptimizationFailed: nothing to sample (the dynamics never leave theta+).
     """
     span = th_m - th_p
     robot = zd.robot
     leg = sum(robot.segment_lengths()[0])
     t_limit = MAX_STANCE_TIMES * float(np.sqrt(leg / robot.gravity_acceleration))
-    evaluations = [0]
-
-    def kappas(theta: float) -> tuple[float, float]:
-        out = named(zd.unit, (theta - th_p) / span, alpha, th_p, th_m)
-        return float(out["kappa1"]), float(out["kappa2"])
-
-    def rhs(_t: float, y: np.ndarray) -> list[float]:
-        evaluations[0] += 1
-        if evaluations[0] > MAX_RHS_EVALUATIONS:
-            raise _TooMuchWork
-        k1, k2 = kappas(y[0])
-        return [k1 * y[1], k2]
-
-    def reached(_t: float, y: np.ndarray) -> float:
-        return y[0] - th_m
-
-    def stalled(_t: float, y: np.ndarray) -> float:  # L = 0: theta_dot vanishes
-        return y[1]
-
-    reached.terminal, reached.direction = True, 1
-    stalled.terminal, stalled.direction = True, -1
-    k1_plus = kappas(th_p)[0]
-    t_max = min(t_limit, 20.0 * abs(span) / max(abs(k1_plus * L_plus), 1e-6))
+    s = np.linspace(0.0, 1.0, CLOCK_PHASES)
+    n = len(s)
+    k1, k2 = zd.kappas.map(n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
+    k1, k2 = np.asarray(k1).ravel(), np.asarray(k2).ravel()
     nothing = (
         "the stance zero dynamics of the solver's last point do not move from theta+ "
         "(theta_dot vanishes at once): no gait to sample"
     )
-    if not (np.isfinite(k1_plus) and np.isfinite(L_plus)) or k1_plus * L_plus <= 0.0:
+    if not (np.isfinite(k1[0]) and np.isfinite(L_plus) and span != 0) or k1[0] * L_plus <= 0:
         raise OptimizationFailed(nothing)
-    try:
-        sol = solve_ivp(
-            rhs,
-            (0.0, t_max),
-            [th_p, L_plus],
-            method="DOP853",
-            rtol=1e-11,
-            atol=1e-11,
-            events=[reached, stalled],
-            dense_output=True,
-        )
-    except _TooMuchWork:
-        raise OptimizationFailed(
-            f"the stance zero dynamics of the solver's last point need more than "
-            f"{MAX_RHS_EVALUATIONS} evaluations to integrate (stiff or degenerate): no gait "
-            "to sample"
-        ) from None
-    if sol.status != 1 or len(sol.t_events[0]) == 0:
-        if sol.sol is None or len(sol.t) < 2:  # nothing to sample: no gait, only a reason
-            raise OptimizationFailed(nothing)
-        return None, sol
-    return float(sol.t_events[0][0]), sol
+    clock = phase_clock(k1, k2, span, L_plus, t_limit)
+    if len(clock.t) < 2:
+        raise OptimizationFailed(nothing)
+    return (clock.end if clock.reached else None), clock
 
 
-def stance_samples(zd: StanceZeroDynamics, alpha, th_p: float, th_m: float, ode, times):
+def stance_samples(
+    zd: StanceZeroDynamics, alpha, th_p: float, th_m: float, clock: PhaseClock, times
+) -> dict[str, np.ndarray]:
     """q, v, a, u, F, swing foot on the stance manifold at the given times [s]."""
-    theta, L = ode.sol(times)
-    s = np.clip((theta - th_p) / (th_m - th_p), 0.0, 1.0)
-    if np.isclose(times[-1], ode.t[-1]):
+    s, L = clock.at(times)
+    s = np.clip(s, 0.0, 1.0)
+    if clock.reached and np.isclose(times[-1], clock.end):
         s[-1] = 1.0
     n = len(times)
     o = {

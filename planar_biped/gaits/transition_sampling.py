@@ -79,12 +79,12 @@ def sample_step(problem: TransitionProblem, k: int, out: dict, *, c_P: float, mu
     th_p, th_m, L_plus = (out[f"{k}.{n}"] for n in ("theta_plus", "theta_minus", "L_plus"))
     args = (zd, alpha, th_p, th_m)
     reasons: list[str] = []
-    T_s, ode = stance_in_time(*args, L_plus)
+    T_s, clock = stance_in_time(*args, L_plus)
     if T_s is None:
         reasons.append(f"step {k + 1}: the zero dynamics do not reach theta-")
-        T_s = float(ode.t[-1])
+        T_s = float(clock.end)
     t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
-    stance = stance_samples(*args, ode, t_stance)
+    stance = stance_samples(*args, clock, t_stance)
     parts = [(t_stance, stance)]
     parameters = {
         "alpha": alpha.tolist(),
@@ -151,18 +151,18 @@ def sample_step(problem: TransitionProblem, k: int, out: dict, *, c_P: float, mu
         flight_duration=T_f,
     )
     reasons += [f"step {k + 1}: {r}" for r in stance_checks(stance, robot, mu, lift_off=running)]
-    trajectory = _file_samples(problem, args, ode, T_s, q_lo, v_lo, arc)
+    trajectory = _file_samples(problem, args, clock, T_s, q_lo, v_lo, arc)
     reasons += [f"step {k + 1}: {r}" for r in knee_checks(robot, trajectory.q)]
     step = TransitionStep(problem.kind, step_length / duration, metrics, parameters, trajectory)
     return step, (q_end, hits.v_plus), reasons
 
 
-def _file_samples(problem, args, ode, T_s: float, q_lo, v_lo, arc: FlightArc | None):
+def _file_samples(problem, args, clock, T_s: float, q_lo, v_lo, arc: FlightArc | None):
     """FILE_SAMPLES samples of the step, each phase uniform in time (as in a gait file)."""
     robot = problem.robot
     if arc is None:
         t = np.linspace(0.0, T_s, FILE_SAMPLES)
-        return trajectory_of(robot, t, ["stance"] * FILE_SAMPLES, [stance_samples(*args, ode, t)])
+        return trajectory_of(robot, t, ["stance"] * FILE_SAMPLES, [stance_samples(*args, clock, t)])
     T_f = arc.flight_duration
     n_flight = max(MIN_FLIGHT_SAMPLES, round(FILE_SAMPLES * T_f / (T_s + T_f)))
     t_stance = np.linspace(0.0, T_s, FILE_SAMPLES - n_flight)
@@ -171,7 +171,7 @@ def _file_samples(problem, args, ode, T_s: float, q_lo, v_lo, arc: FlightArc | N
     flight = flight_samples(problem.fz, arc, q_lo, com0, vcom0, s_flight)
     t = np.concatenate([t_stance, T_s + T_f * s_flight])
     phase = ["stance"] * len(t_stance) + ["flight"] * n_flight
-    return trajectory_of(robot, t, phase, [stance_samples(*args, ode, t_stance), flight])
+    return trajectory_of(robot, t, phase, [stance_samples(*args, clock, t_stance), flight])
 
 
 def sample_transition(

@@ -286,12 +286,12 @@ class WalkingProblem(GaitProblem):
         robot, zd = self.robot, self.zd
         args = (zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
         reasons: list[str] = []
-        duration, ode = stance_in_time(*args, orbit.delta * orbit.L_minus)
+        duration, clock = stance_in_time(*args, orbit.delta * orbit.L_minus)
         if duration is None:
             reasons.append("the zero dynamics do not reach theta- (theta_dot vanishes)")
-            duration = float(ode.t[-1])
+            duration = float(clock.end)
         t_dense = np.linspace(0.0, duration, DENSE_SAMPLES)
-        dense = stance_samples(*args, ode, t_dense)
+        dense = stance_samples(*args, clock, t_dense)
         q_end, v_end = dense["q"][-1], dense["v"][-1]
         step_length = float(robot.foot_position(q_end, 1)[0] - robot.foot_position(q_end, 0)[0])
         weight_length = robot.mass * robot.gravity_acceleration * step_length
@@ -313,7 +313,7 @@ class WalkingProblem(GaitProblem):
         )
         reasons += stance_checks(dense, robot, mu, lift_off=False)
         t = np.linspace(0.0, duration, FILE_SAMPLES)
-        file = stance_samples(*args, ode, t)
+        file = stance_samples(*args, clock, t)
         trajectory = trajectory_of(robot, t, ["stance"] * FILE_SAMPLES, [file])
         cot_quadrature = self.output_values(solution.x, speed, c_P, mu)["cot"]
         return assemble(

@@ -42,7 +42,8 @@ class StanceZeroDynamics:
     theta_plus, theta_minus)`` returns q (7), v_dir (7), (a_g, a_v) (7), (u_g, u_v) (4) [N m],
     (F_g, F_v) (2) [N] on the stance foot, kappa1 [1/(kg m^2)], kappa2 [N m] and the swing
     foot (x, z) [m]. ``node(s, alpha, theta_plus, theta_minus, theta_dot)`` combines them:
-    q, v, a, u, F, kappa1, kappa2, swing foot, L [kg m^2/s] about the stance foot.
+    q, v, a, u, F, kappa1, kappa2, swing foot, L [kg m^2/s] about the stance foot;
+    ``kappas(s, alpha, theta_plus, theta_minus)`` kappa1 and kappa2 alone (the stance clock).
     ``alpha`` is the 4 x (degree + 1) array of Bézier control points of q_b (joints in q
     order); s = (theta - theta+) / (theta- - theta+).
     """
@@ -77,6 +78,7 @@ class StanceZeroDynamics:
             UNIT_OUTPUTS,
         )
         q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, k1, k2, foot1 = unit
+        self.kappas = ca.Function("stance_kappas", args, [k1, k2], names, ["kappa1", "kappa2"])
         td2 = th_dot**2
         self.node = ca.Function(
             "stance_node",
