@@ -271,7 +271,12 @@ class GaitProblem:
             share /= overshoot * (1.0 + 1e-4)
             warm = {"lam_x": solution.lam_x, "lam_g": solution.lam_g}
             solution, orbit = self.solve(
-                speed, c_P=c_P, mu=mu, guess=solution.x, multipliers=warm, effort_share=share,
+                speed,
+                c_P=c_P,
+                mu=mu,
+                guess=solution.x,
+                multipliers=warm,
+                effort_share=share,
                 **limit,
             )
             gait = self.sample(orbit, solution, **options)

@@ -13,8 +13,8 @@ below by slack variables sigma (so max(., 0) of eq. 6 is exact at the optimum).
 Sampling side (:func:`stance_in_time`, :func:`stance_samples`, :func:`stance_checks`): the zero
 dynamics theta_dot = kappa1 L, L_dot = kappa2 (eq. 4) followed in time from the post-impact
 state to theta- (quadrature in the phase on 2001 phases, :mod:`planar_biped.hzd.clock`), the
-step sampled on the zero-dynamics manifold with the optimizer's own formulas, and the constraints re-checked on
-the dense samples.
+step sampled on the zero-dynamics manifold with the optimizer's own formulas, and the
+constraints re-checked on the dense samples.
 """
 
 from __future__ import annotations
