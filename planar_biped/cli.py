@@ -35,6 +35,14 @@ def version_text() -> str:
     return f"planar-biped {files.package_version()}" + (f" (git {commit})" if commit else "")
 
 
+class _Version(argparse.Action):
+    """--version: :func:`version_text` (which asks git) only when it is given."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(version_text())
+        parser.exit()
+
+
 def _common() -> argparse.ArgumentParser:
     """The options every subcommand takes too: ``--debug``."""
     common = argparse.ArgumentParser(add_help=False)
@@ -99,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Energy-optimal walking and running of planar five-link bipeds.",
     )
     parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
-    parser.add_argument("--version", action="version", version=version_text())
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     common = [_common()]
 

@@ -79,8 +79,10 @@ def package_version() -> str:
 
 
 @cache
+@cache
 def git_commit() -> str | None:
-    """The commit of the package's own git checkout ("-dirty" if it has changes), or None.
+    """The commit of the package's own git checkout ("-dirty" if it has changes), or None
+    (asked of git once per process).
 
     None when the package is not the checkout's ``planar_biped`` folder (an installed copy,
     even inside someone else's repository) or git is missing; it never fails.

@@ -27,12 +27,14 @@ from planar_biped.defaults import MIN_IMPULSE
 from planar_biped.errors import BadInput
 from planar_biped.gait import Gait
 from planar_biped.gaits.compiled import load_kernel
+from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.stance import (
     LIMIT_TOLERANCE,
     ImposedLimits,
     LimitRows,
     end_kernel,
+    end_terms,
     stance_kernel,
 )
 from planar_biped.hzd.quadrature import gauss_legendre
@@ -65,6 +67,31 @@ def post_impact(
     joint_rates = v_rel[3:]
     theta_dot = v_rel[2] + ca.dot(ca.DM(zd.c_b), joint_rates)
     return PostImpact(o["v_plus"], o["impulse"], o["foot0_velocity"], theta_dot, joint_rates)
+
+
+IMPACT_TERMS = {"v_plus": 7, "impulse": 2, "released_foot_velocity": 2, "theta_dot": 1,
+                "joint_rates": 4, "momentum": 1}  # fmt: skip
+
+
+def impact_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKernel:
+    """The stance's end with the impact of foot 1 there, for a unit theta_dot- (walking): an
+    end kernel (:func:`~planar_biped.gaits.stance.end_kernel`) whose terms are END_TERMS, then
+    :data:`IMPACT_TERMS` (:func:`post_impact`; ``momentum``: L+ about foot 1). Compiled with
+    the other kernels, it keeps the impact's 9 x 9 system and its second derivatives out of
+    the NLP's outer graph."""
+    u_in, p = ca.SX.sym("u", 14), ca.SX.sym("p", 1)
+    end = end_terms(zd, u_in)
+    post = post_impact(functions, zd, end["q"], end["v_dir"])
+    momentum = functions.momentum(end["q"], post.v_plus, end["swing_foot"])
+    terms = ca.vertcat(*end.values(), post.v_plus, post.impulse, post.released_foot_velocity,
+                       post.theta_dot, post.joint_rates, momentum)  # fmt: skip
+    return NodeKernel.of("stance_impact", u_in, p, ca.SX(0, 1), terms, [], [], [])
+
+
+def impact_of(terms: dict[str, ca.SX]) -> PostImpact:
+    """The :class:`PostImpact` in the terms of an :func:`impact_kernel` call."""
+    return PostImpact(terms["v_plus"], terms["impulse"], terms["released_foot_velocity"],
+                      terms["theta_dot"], terms["joint_rates"])  # fmt: skip
 
 
 def second_points(alpha_0: ca.SX, span: ca.SX, degree: int, post: PostImpact) -> ca.SX:

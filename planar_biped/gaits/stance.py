@@ -331,18 +331,32 @@ def end_kernel(zd: StanceZeroDynamics) -> NodeKernel:
     u = (theta, span, qb, dqb/ds, d2qb/ds2) (14), terms: :data:`END_TERMS` of
     ``zd.core``."""
     u_in, p = ca.SX.sym("u", 14), ca.SX.sym("p", 1)
-    o = named(zd.core, u_in[0], u_in[1], u_in[2:6], u_in[6:10], u_in[10:14])
-    terms = ca.vertcat(*[o[name] for name in END_TERMS])
+    terms = ca.vertcat(*end_terms(zd, u_in).values())
     return NodeKernel.of("stance_end", u_in, p, ca.SX(0, 1), terms, [], [], [])
 
 
-def stance_end(nlp: NLP, kernel: NodeKernel, alpha, th_p, th_m, s: float) -> dict[str, ca.SX]:
-    """The :data:`END_TERMS` at phase s of the stance (a call of :func:`end_kernel`)."""
+def end_terms(zd: StanceZeroDynamics, u_in: ca.SX) -> dict[str, ca.SX]:
+    """The :data:`END_TERMS` of an end kernel's input u (14)."""
+    o = named(zd.core, u_in[0], u_in[1], u_in[2:6], u_in[6:10], u_in[10:14])
+    return {name: o[name] for name in END_TERMS}
+
+
+def stance_end(
+    nlp: NLP,
+    kernel: NodeKernel,
+    alpha,
+    th_p,
+    th_m,
+    s: float,
+    layout: dict[str, int] = END_TERMS,
+) -> dict[str, ca.SX]:
+    """The terms at phase s of the stance (a call of :func:`end_kernel`, or of a kernel of the
+    same input whose terms are ``layout``, e.g. with the impact there)."""
     span = th_m - th_p
     qb, dh, ddh = bezier(alpha, s)
     terms = nlp.node(kernel, ca.vertcat(th_p + s * span, span, qb, dh, ddh), ca.DM([0.0]))
     out, k = {}, 0
-    for name, size in END_TERMS.items():
+    for name, size in layout.items():
         out[name] = terms[k : k + size]
         k += size
     return out

@@ -43,14 +43,18 @@ from planar_biped.gaits.assemble import (
 )
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
+    IMPACT_TERMS,
     GaitProblem,
     constrain_impulse,
     constrain_knees,
     constrain_relabelled,
+    impact_kernel,
+    impact_of,
     post_impact,
     second_points,
 )
 from planar_biped.gaits.stance import (
+    END_TERMS,
     ImposedLimits,
     LimitRows,
     knee_bounds,
@@ -88,6 +92,7 @@ class WalkingProblem(GaitProblem):
     ) -> None:
         super().__init__(robot, degree=degree, nodes=nodes, functions=functions, form=form)
         self.swing_clearance = clearance  # [m]
+        self.impact_kernel = impact_kernel(self.functions, self.zd) if self.kernel_form else None
         self._build()
 
     def _build(self, limited: bool = False) -> NLP:
@@ -115,12 +120,15 @@ class WalkingProblem(GaitProblem):
         if self.kernel_form:  # alpha_1 lifted: the kernels' inputs linear in the variables
             alpha_1 = nlp.variable("alpha_1", 4, 1)
             alpha = ca.horzcat(alpha_0, alpha_1, A)
-            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
-            pre = dict(ends[1][1], v=ends[1][1]["v_dir"])
+            layout = {**END_TERMS, **IMPACT_TERMS}
+            pre = stance_end(nlp, self.impact_kernel, alpha, th_p, th_m, 1.0, layout)
+            ends = [(0.0, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, 0.0)), (1.0, pre)]
+            post, momentum = impact_of(pre), pre["momentum"]  # per unit theta_dot-
         else:
             pre = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, 1.0)
-        q_m, foot1_m = pre["q"], pre["swing_foot"]
-        post = post_impact(fn, zd, q_m, pre["v"])  # theta_dot+ per unit theta_dot-
+            post = post_impact(fn, zd, pre["q"], pre["v"])  # theta_dot+ per unit theta_dot-
+            momentum = fn.momentum(pre["q"], post.v_plus, pre["swing_foot"])
+        foot1_m = pre["swing_foot"]
         if self.kernel_form:
             nlp.tie("alpha_1", alpha_1, second_points(alpha_0, span, M, post))
         else:
@@ -128,7 +136,7 @@ class WalkingProblem(GaitProblem):
             alpha = ca.horzcat(alpha_0, alpha_1, A)
         constrain_relabelled(nlp, robot, alpha_0, limits)
         # L+ / L-, L- = 1 / kappa1(theta-)
-        delta = fn.momentum(q_m, post.v_plus, foot1_m) * pre["kappa1"]
+        delta = momentum * pre["kappa1"]
 
         where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
         if self.kernel_form:
