@@ -3,8 +3,9 @@
 :func:`load_kernel` turns a :class:`~planar_biped.gaits.kernel_form.NodeKernel` (the stance
 zero dynamics at one node) into the same kernel evaluated by a shared library: CasADi
 generates C for its value, Jacobian and Hessian (about 1.5 MB; one function each, called per
-node), ``$CC`` (default ``gcc``) builds it in about 2 s, and the library is kept in the user's
-cache directory (``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
+node), ``$CC`` (default ``gcc``) builds it in about 2 s (:func:`load_kernels`: a problem's
+kernels in parallel), and the library is kept in the user's cache directory
+(``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
 ``~/.cache/planar_biped``) under the sha256 of the package and CasADi versions, the compiler
 flags and the kernel's value function itself (serialized; it determines the derivatives and
 their source). It holds every number of the robot (URDF masses, lengths, leg mapping), so
@@ -21,6 +22,7 @@ another robot or mapping gets another library and an edited URDF a new one.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.metadata
 import os
@@ -96,23 +98,40 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
-def _build(code: str, library: Path) -> None:
-    """Compile ``code`` into ``library`` (atomically) and write its digest beside it."""
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as folder:
-        c_file, so_file = Path(folder) / "kernel.c", Path(folder) / "kernel.so"
-        c_file.write_text(code)
-        try:
-            result = subprocess.run(
-                [*compiler(), str(c_file), "-o", str(so_file)], capture_output=True, text=True
-            )
-        except OSError as exc:  # no such compiler
-            raise OSError(str(exc)) from None
-        if result.returncode != 0:
-            lines = result.stderr.strip().splitlines()
-            raise OSError(lines[-1] if lines else f"exit status {result.returncode}")
-        os.replace(so_file, library)
-    _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
+def _build_all(jobs: list[tuple[str, Path]]) -> list[OSError | None]:
+    """Compile each (code, library) at once, one compiler process each (the kernels build in
+    parallel), every library written atomically with its digest beside it; per job None or
+    the compiler's error."""
+    errors: list[OSError | None] = []
+    with contextlib.ExitStack() as stack:
+        started = []
+        for code, library in jobs:
+            library.parent.mkdir(parents=True, exist_ok=True)
+            folder = Path(stack.enter_context(
+                tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-")))  # fmt: skip
+            c_file, so_file = folder / "kernel.c", folder / "kernel.so"
+            c_file.write_text(code)
+            try:
+                process = subprocess.Popen(
+                    [*compiler(), str(c_file), "-o", str(so_file)],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                )  # fmt: skip
+            except OSError as exc:  # no such compiler
+                process = OSError(str(exc))
+            started.append((process, so_file, library))
+        for process, so_file, library in started:
+            if isinstance(process, OSError):
+                errors.append(process)
+                continue
+            _, stderr = process.communicate()
+            if process.returncode != 0:
+                lines = stderr.strip().splitlines()
+                errors.append(OSError(lines[-1] if lines else f"exit {process.returncode}"))
+                continue
+            os.replace(so_file, library)
+            _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
+            errors.append(None)
+    return errors
 
 
 def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
@@ -151,19 +170,24 @@ def _notice(message: str) -> None:
 
 def load_kernel(kernel: NodeKernel) -> NodeKernel:
     """``kernel`` compiled (from the cache, else built into it), or itself as the fallback."""
+    return load_kernels([kernel])[0]
+
+
+def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
+    """Each kernel compiled (:func:`load_kernel`), the missing libraries built in parallel."""
     if not compiling_enabled():
-        return kernel
-    library = library_path(kernel)
-    loaded = _load(kernel, library)
-    if loaded is not None:
-        return loaded
-    try:
-        _build(source(kernel), library)
-    except OSError as exc:
-        _notice(f"no working C compiler ({compiler()[0]}: {exc}); using uncompiled kernels")
-        return kernel
-    loaded = _load(kernel, library)
-    if loaded is None:
-        _notice(f"compiled kernel {library} failed its check; using uncompiled kernels")
-        return kernel
+        return list(kernels)
+    libraries = [library_path(k) for k in kernels]
+    loaded = [_load(k, lib) for k, lib in zip(kernels, libraries, strict=True)]
+    missing = [i for i, got in enumerate(loaded) if got is None]
+    errors = _build_all([(source(kernels[i]), libraries[i]) for i in missing]) if missing else []
+    for i, error in zip(missing, errors, strict=True):
+        if error is not None:
+            _notice(f"no working C compiler ({compiler()[0]}: {error}); using uncompiled kernels")
+            loaded[i] = kernels[i]
+            continue
+        loaded[i] = _load(kernels[i], libraries[i])
+        if loaded[i] is None:
+            _notice(f"compiled kernel {libraries[i]} failed its check; using uncompiled kernels")
+            loaded[i] = kernels[i]
     return loaded

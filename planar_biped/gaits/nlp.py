@@ -103,7 +103,7 @@ class NLP:
         self._calls: list[KernelCall] = []
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
         self._kernel_built: tuple[dict, dict] | None = None  # the kernel form's problem
-        # the kernel to evaluate in the solver (e.g. compiled): kernel -> kernel; None: the
+        # the kernels to evaluate in the solver (e.g. compiled): kernels -> kernels; None: the
         # condensed form, every kernel call inlined into one SX graph differentiated whole
         self.kernel_loader = None
 
@@ -307,7 +307,7 @@ class NLP:
         """The kernel form's problem and derivative functions (built once)."""
         if self._kernel_built is None:
             kernels = {c.kernel.name: c.kernel for c in self._calls}
-            loaded = {name: self.kernel_loader(k) for name, k in kernels.items()}
+            loaded = dict(zip(kernels, self.kernel_loader(list(kernels.values())), strict=True))
             problem, options = kernel_derivatives(
                 self.x, self.p, self._objective, ca.vertcat(*self._g), self._calls, loaded
             )

@@ -26,7 +26,7 @@ import numpy as np
 from planar_biped.defaults import MIN_IMPULSE
 from planar_biped.errors import BadInput
 from planar_biped.gait import Gait
-from planar_biped.gaits.compiled import load_kernel
+from planar_biped.gaits.compiled import load_kernels
 from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.stance import (
@@ -196,7 +196,7 @@ class GaitProblem:
         """An empty NLP of this problem's form (kernel form: the kernels compiled)."""
         nlp = NLP()
         if self.kernel_form:
-            nlp.kernel_loader = load_kernel
+            nlp.kernel_loader = load_kernels
         return nlp
 
     def limited_nlp(self) -> NLP:
