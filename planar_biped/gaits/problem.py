@@ -73,6 +73,14 @@ IMPACT_TERMS = {"v_plus": 7, "impulse": 2, "released_foot_velocity": 2, "theta_d
                 "joint_rates": 4, "momentum": 1}  # fmt: skip
 
 
+def _impact_terms(functions: RobotFunctions, zd: StanceZeroDynamics, q, v, foot1) -> list:
+    """The :data:`IMPACT_TERMS` of the impact of foot 1 (at ``foot1``) at (q, v-)."""
+    post = post_impact(functions, zd, q, v)
+    momentum = functions.momentum(q, post.v_plus, foot1)
+    return [post.v_plus, post.impulse, post.released_foot_velocity, post.theta_dot,
+            post.joint_rates, momentum]  # fmt: skip
+
+
 def impact_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKernel:
     """The stance's end with the impact of foot 1 there, for a unit theta_dot- (walking): an
     end kernel (:func:`~planar_biped.gaits.stance.end_kernel`) whose terms are END_TERMS, then
@@ -81,11 +89,29 @@ def impact_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKern
     the NLP's outer graph."""
     u_in, p = ca.SX.sym("u", 14), ca.SX.sym("p", 1)
     end = end_terms(zd, u_in)
-    post = post_impact(functions, zd, end["q"], end["v_dir"])
-    momentum = functions.momentum(end["q"], post.v_plus, end["swing_foot"])
-    terms = ca.vertcat(*end.values(), post.v_plus, post.impulse, post.released_foot_velocity,
-                       post.theta_dot, post.joint_rates, momentum)  # fmt: skip
+    impact = _impact_terms(functions, zd, end["q"], end["v_dir"], end["swing_foot"])
+    terms = ca.vertcat(*end.values(), *impact)
     return NodeKernel.of("stance_impact", u_in, p, ca.SX(0, 1), terms, [], [], [])
+
+
+def touchdown_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKernel:
+    """The impact of foot 1 after a flight (running): u = (pitch [rad], q_b (4) [rad], v- (7)),
+    terms :data:`IMPACT_TERMS`. Evaluated with the base at the origin: neither the impact nor
+    the angular momentum about the landing foot depends on where the robot is."""
+    u_in, p = ca.SX.sym("u", 12), ca.SX.sym("p", 1)
+    q = ca.vertcat(0, 0, u_in[:5])
+    foot1 = functions.kinematics(q)[1]
+    terms = ca.vertcat(*_impact_terms(functions, zd, q, u_in[5:], foot1))
+    return NodeKernel.of("touchdown", u_in, p, ca.SX(0, 1), terms, [], [], [])
+
+
+def kernel_terms(terms: ca.SX, layout: dict[str, int]) -> dict[str, ca.SX]:
+    """A kernel call's terms by name (``layout``: name -> size, in order)."""
+    out, k = {}, 0
+    for name, size in layout.items():
+        out[name] = terms[k : k + size]
+        k += size
+    return out
 
 
 def impact_of(terms: dict[str, ca.SX]) -> PostImpact:

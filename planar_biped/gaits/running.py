@@ -47,12 +47,16 @@ from planar_biped.gaits.flight import (
 )
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
+    IMPACT_TERMS,
     GaitProblem,
     constrain_impulse,
     constrain_knees,
     constrain_relabelled,
+    impact_of,
+    kernel_terms,
     post_impact,
     second_points,
+    touchdown_kernel,
 )
 from planar_biped.gaits.stance import (
     FORCE_TOLERANCE,
@@ -106,6 +110,8 @@ class RunningProblem(GaitProblem):
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.flight_quadrature = gauss_legendre(flight_nodes)
         self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
+        kernel = touchdown_kernel(self.functions, self.zd) if self.kernel_form else None
+        self.touchdown_kernel = kernel
         self._build()
 
     def _build(self, limited: bool = False) -> NLP:
@@ -162,7 +168,20 @@ class RunningProblem(GaitProblem):
         else:
             flight = flight_terms(nlp, fz, Qf, sigma_f, **where)
         q_td, foot1_td = flight.q_touchdown, flight.foot1_touchdown
-        post = post_impact(fn, zd, q_td, flight.v_touchdown)
+        if self.kernel_form:  # the touchdown kernel's inputs lifted: pitch and v-
+            v_td = flight.v_touchdown
+            u_td = ca.vertcat(
+                nlp.lift("touchdown_pitch", q_td[2]),
+                q_td[3:],  # the flight's last Bézier points: variables
+                nlp.lift("touchdown_base_velocity", v_td[:2], scale=units.speed),
+                nlp.lift("touchdown_rates", v_td[2:], scale=units.rate),
+            )
+            impact = kernel_terms(nlp.node(self.touchdown_kernel, u_td, ca.DM([0.0])),
+                                  IMPACT_TERMS)  # fmt: skip
+            post, L_plus = impact_of(impact), impact["momentum"]
+        else:
+            post = post_impact(fn, zd, q_td, flight.v_touchdown)
+            L_plus = fn.momentum(q_td, post.v_plus, foot1_td)
         constrain_impulse(nlp, post.impulse, mu, robot, units.speed)
         nlp.constrain(
             "theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * units.rate, scale=units.rate
@@ -177,7 +196,6 @@ class RunningProblem(GaitProblem):
             alpha = ca.horzcat(alpha_0, alpha_1, A)
         constrain_relabelled(nlp, robot, alpha_0, limits)
         constrain_knees(nlp, robot, alpha_1, limits)
-        L_plus = fn.momentum(q_td, post.v_plus, foot1_td)
         L_minus = thd_m / lo["kappa1"]
         per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
         nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)

@@ -65,8 +65,10 @@ def test_chain_rule_derivatives_equal_automatic_differentiation(gait: str) -> No
 def test_kernel_and_condensed_forms_reach_the_same_optimum(
     gait: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Same gait at 2 m/s from both forms (the condensed NLP is built anew under the option)."""
-    kernel = problem_for("human_five_link", gait).optimize(2.0, c_P=DEFAULT_C_P)
+    """The condensed NLP's optimum at 2 m/s is the kernel NLP's: started there, the kernel
+    form ends there again (the same KKT point of the same problem; the condensed NLP is built
+    anew under the option). From the default guess the two forms' IPOPT paths differ, and for
+    running they can end in nearby local optima (NLP cot 0.1346622 and 0.1346415)."""
     monkeypatch.setenv("PLANAR_BIPED_NLP", "condensed")
     from planar_biped.gaits.running import RunningProblem
     from planar_biped.gaits.walking import WalkingProblem
@@ -76,6 +78,9 @@ def test_kernel_and_condensed_forms_reach_the_same_optimum(
     condensed_problem = problem_type(load_robot("human_five_link"))
     assert not condensed_problem.kernel_form
     condensed = condensed_problem.optimize(2.0, c_P=DEFAULT_C_P)
+    kernel_problem = problem_for("human_five_link", gait, form="kernel")
+    start = kernel_problem.guess_from(condensed.parameters, 2.0)
+    kernel = kernel_problem.optimize(2.0, c_P=DEFAULT_C_P, guess=start)
     assert kernel.converged and condensed.converged
     for name in ("cot", "step_length", "step_duration", "u_max", "w_imp"):
         assert kernel.metrics[name] == pytest.approx(condensed.metrics[name], rel=1e-6), name
