@@ -82,9 +82,11 @@ class _Deferred:
 
     def __init__(self, fn: Callable, arg: Any) -> None:
         self._fn, self._arg, self._value = fn, arg, None
+        self.done = False
 
     def run(self) -> None:
         self._value = self._fn(self._arg)
+        self.done = True
 
     def result(self) -> Any:
         return self._value
@@ -183,6 +185,12 @@ class Executor:
 
             return list(wait(futures, return_when="FIRST_COMPLETED").done)
         return list(cf.wait(futures, return_when=cf.FIRST_COMPLETED).done)
+
+    def result(self, future) -> Any:
+        """The value of one submitted call, waiting for it (inline: running it now)."""
+        if isinstance(future, _Deferred) and not future.done:
+            future.run()
+        return future.result()
 
     def close(self, *, stop: bool = False) -> None:
         """Release the workers; ``stop``: end running tasks at once (Ctrl-C, SIGTERM)."""

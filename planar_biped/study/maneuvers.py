@@ -19,6 +19,7 @@ from planar_biped.files import atomic_write_text
 from planar_biped.gait import Gait
 from planar_biped.gaits.transition import optimize_transition
 from planar_biped.sequence import Sequence, load_sequence, save_sequence
+from planar_biped.study.executor import Executor
 
 MANEUVERS = (("walk_to_run", "walking", "running"), ("run_to_walk", "running", "walking"))
 
@@ -38,37 +39,60 @@ def _finished(path: Path, source: Gait, target: Gait) -> Sequence | None:
     return sequence if same else None
 
 
+def optimize_maneuver(job: tuple[dict, dict]) -> dict:
+    """One maneuver from (source, target) gait file contents, in a sweep worker: {"sequence":
+    its file contents or None, "best": the unconverged best sequence or None, "reason"}."""
+    source, target = (Gait.from_dict(d) for d in job)
+    try:
+        sequence = optimize_transition(source, target, command="sweep")
+    except OptimizationFailed as exc:
+        best = exc.best.to_dict() if isinstance(exc.best, Sequence) else None
+        return {"sequence": None, "best": best, "reason": str(exc)}
+    return {"sequence": sequence.to_dict(), "best": None, "reason": ""}
+
+
 def write_maneuvers(
     out: Path,
     gaits: dict[tuple[str, float], Gait],
     transition: dict | None,
     say: Callable[[str], None],
+    executor: Executor | None = None,
 ) -> list[dict]:
-    """Optimize and write both maneuvers at the speed nearest ``transition``; their summary."""
+    """Optimize and write both maneuvers at the speed nearest ``transition``; their summary.
+
+    With the sweep's ``executor`` both maneuvers run at once in its workers."""
     speeds = [v for (g, v) in gaits if g == "walking" and ("running", v) in gaits]
     if transition is None or not speeds:
         return []
     speed = min(speeds, key=lambda v: abs(v - transition["speed"]))
     folder = out / "transitions"
     folder.mkdir(exist_ok=True)
-    rows = []
+    executor = executor or Executor(1, None)
+    pending = {}  # direction -> future
     for direction, first, second in MANEUVERS:
         source, target = gaits[(first, speed)], gaits[(second, speed)]
-        name = f"{direction}_{speed:.3f}.json"
-        sequence = _finished(folder / name, source, target)
-        if sequence is None:
+        if _finished(folder / f"{direction}_{speed:.3f}.json", source, target) is None:
             say(f"optimizing the {direction} transition at {speed:.3f} m/s ...")
-            try:
-                sequence = optimize_transition(source, target, command="sweep")
-                save_sequence(sequence, folder / name)
-            except OptimizationFailed as exc:
-                if isinstance(exc.best, Sequence):
-                    save_sequence(exc.best, folder / name.replace(".json", ".unconverged.json"))
+            job = (source.to_dict(), target.to_dict())
+            pending[direction] = executor.submit(optimize_maneuver, job)
+    rows = []
+    for direction, first, second in MANEUVERS:
+        name = f"{direction}_{speed:.3f}.json"
+        sequence = _finished(folder / name, gaits[(first, speed)], gaits[(second, speed)])
+        if direction in pending:
+            result = executor.result(pending[direction])
+            if result["sequence"] is None:
+                if result["best"] is not None:
+                    best = Sequence.from_dict(result["best"])
+                    save_sequence(best, folder / name.replace(".json", ".unconverged.json"))
+                reason = result["reason"]
                 rows.append(
-                    {"direction": direction, "speed": speed, "converged": False, "reason": str(exc)}
+                    {"direction": direction, "speed": speed, "converged": False, "reason": reason}
                 )
-                say(f"{direction} at {speed:.3f} m/s: not converged: {exc}")
+                say(f"{direction} at {speed:.3f} m/s: not converged: {reason}")
                 continue
+            sequence = Sequence.from_dict(result["sequence"])
+            save_sequence(sequence, folder / name)
         rows.append(
             {
                 "direction": direction,

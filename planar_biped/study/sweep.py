@@ -400,8 +400,9 @@ def _sweep(
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)
-    finally:
-        executor.close(stop=interrupted)
+    except BaseException:
+        executor.close(stop=True)
+        raise
     transition_point, reason = None, "the sweep was interrupted"
     try:  # SIGTERM stays an interrupt while the table, figures and maneuvers are written
         transition_point, reason = transition(points)
@@ -412,14 +413,15 @@ def _sweep(
                 from planar_biped.plots import sweep_figures
 
                 sweep_figures(out, points, done_gaits, transition_point, model)
-            if maneuvers:
+            if maneuvers:  # in the sweep's workers, both at once
                 from planar_biped.study.maneuvers import write_maneuvers
 
-                write_maneuvers(out, done_gaits, transition_point, say)
+                write_maneuvers(out, done_gaits, transition_point, say, executor)
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)
     finally:
+        executor.close(stop=interrupted)
         if in_main_thread():
             signal.signal(signal.SIGTERM, previous)
     result = SweepResult(out, points, transition_point, reason, computed, reused, interrupted)

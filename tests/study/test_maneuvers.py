@@ -1,5 +1,5 @@
-"""A sweep writes the walk -> run and run -> walk maneuvers where the costs cross, and reuses
-them when it is run again."""
+"""A sweep writes the walk -> run and run -> walk maneuvers where the costs cross (both at once
+in its workers), and reuses them when it is run again."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from planar_biped.study.sweep import run_sweep
 def test_sweep_writes_both_maneuvers_at_the_crossing_and_reuses_them(tmp_path: Path) -> None:
     lines: list[str] = []
     options = {"speeds": [1.8, 1.9], "gaits": ["walking", "running"], "starts": 1}
-    result = run_sweep(tmp_path, **options, figures=False, progress=lines.append)
+    result = run_sweep(tmp_path, **options, jobs=2, figures=False, progress=lines.append)
     assert result.transition is not None and 1.8 < result.transition["speed"] < 1.9
     rows = json.loads((tmp_path / "transitions" / "transitions.json").read_text())
     assert [r["direction"] for r in rows] == ["walk_to_run", "run_to_walk"]
