@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from planar_biped.defaults import SWEEP_STARTS
+from planar_biped.defaults import RANDOM_START_ITERATIONS, SWEEP_STARTS
 from planar_biped.errors import BadInput
 from planar_biped.gaits.optimize import BEST_WITHIN, optimize_gait
 
@@ -36,3 +36,30 @@ def test_twice_the_default_starts_find_no_cheaper_gait(gait: str, speed: float) 
     default = optimize_gait(gait, speed, starts=SWEEP_STARTS)
     more = optimize_gait(gait, speed, starts=2 * SWEEP_STARTS)
     assert more.metrics["cot"] >= default.metrics["cot"] * (1 - BEST_WITHIN)
+
+
+def test_random_starts_get_a_bounded_number_of_iterations(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every IPOPT run of a random start is capped at RANDOM_START_ITERATIONS (a start far from
+    any gait used to run 1000 iterations); the warm or default start is not."""
+    from planar_biped.gaits.nlp import NLP
+
+    limits: list[int | None] = []
+    solve = NLP.solve
+
+    def recording(self, guess, params, multipliers=None, max_iterations=None):
+        limits.append(max_iterations)
+        return solve(self, guess, params, multipliers, max_iterations)
+
+    monkeypatch.setattr(NLP, "solve", recording)
+    gait = optimize_gait("walking", 1.9, starts=3)
+    assert gait.solver["multi_start"]["random_start_iterations"] == RANDOM_START_ITERATIONS
+    assert limits[0] is None  # the default start
+    assert limits[1:] and all(limit == RANDOM_START_ITERATIONS for limit in limits[1:])
+
+
+def test_a_start_through_nan_leaves_no_casadi_warning(capfd: pytest.CaptureFixture[str]) -> None:
+    """Walking at 1.9 m/s: a random start meets a NaN in the constraint Jacobian (IPOPT's status
+    says so); CasADi's own warning is not printed to the user."""
+    gait = optimize_gait("walking", 1.9, starts=3)
+    assert gait.solver["multi_start"]["starts_converged"] < 3  # the start that met the NaN
+    assert "WARNING" not in capfd.readouterr().err
