@@ -7,8 +7,9 @@ alone. :func:`cumulative_simpson` evaluates them on a grid of phases (composite 
 error O(h^4)); :class:`PhaseClock` inverts t(s) at any times by cubic Hermite interpolation
 with the exact derivatives ds/dt = theta_dot / span and dL/dt = kappa2 (error O(dt^4)).
 With 2001 phases the stance duration and the state agree with an adaptive 8th-order time
-integration (DOP853 at 1e-11) to about 1e-12 (tests/hzd/test_clock.py), in a fixed amount of
-work whatever the orbit.
+integration (DOP853 at 1e-12) to 1e-10 (tests/hzd/test_clock.py), in a fixed amount of work
+whatever the orbit. Where theta_dot vanishes (a failed orbit) 1 / theta_dot ~ 1 / sqrt(s* - s)
+and the last phases before the stall are rough (1e-2); the stall itself is located to 1e-6.
 """
 
 from __future__ import annotations
