@@ -107,6 +107,15 @@ class KernelCall:
     terms: ca.SX  # placeholder symbols of the terms
 
 
+def split_terms(terms: ca.SX, layout: dict[str, int]) -> dict[str, ca.SX]:
+    """A kernel call's terms by name (``layout``: name -> size, in the kernel's order)."""
+    out, k = {}, 0
+    for name, size in layout.items():
+        out[name] = terms[k : k + size]
+        k += size
+    return out
+
+
 def _linear_map(u: ca.SX, x: ca.SX) -> tuple[ca.DM, ca.DM]:
     """(Z, z) with u = Z x + z; ValueError when u is not linear in x."""
     J = ca.jacobian(u, x)

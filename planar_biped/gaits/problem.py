@@ -105,17 +105,9 @@ def touchdown_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeK
     return NodeKernel.of("touchdown", u_in, p, ca.SX(0, 1), terms, [], [], [])
 
 
-def kernel_terms(terms: ca.SX, layout: dict[str, int]) -> dict[str, ca.SX]:
-    """A kernel call's terms by name (``layout``: name -> size, in order)."""
-    out, k = {}, 0
-    for name, size in layout.items():
-        out[name] = terms[k : k + size]
-        k += size
-    return out
-
-
 def impact_of(terms: dict[str, ca.SX]) -> PostImpact:
-    """The :class:`PostImpact` in the terms of an :func:`impact_kernel` call."""
+    """The :class:`PostImpact` in the terms of an :func:`impact_kernel` or
+    :func:`touchdown_kernel` call (by name)."""
     return PostImpact(terms["v_plus"], terms["impulse"], terms["released_foot_velocity"],
                       terms["theta_dot"], terms["joint_rates"])  # fmt: skip
 

@@ -45,6 +45,7 @@ from planar_biped.gaits.flight import (
     flight_samples,
     flight_terms,
 )
+from planar_biped.gaits.kernel_form import split_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
     IMPACT_TERMS,
@@ -53,7 +54,6 @@ from planar_biped.gaits.problem import (
     constrain_knees,
     constrain_relabelled,
     impact_of,
-    kernel_terms,
     post_impact,
     second_points,
     touchdown_kernel,
@@ -176,8 +176,7 @@ class RunningProblem(GaitProblem):
                 nlp.lift("touchdown_base_velocity", v_td[:2], scale=units.speed),
                 nlp.lift("touchdown_rates", v_td[2:], scale=units.rate),
             )
-            impact = kernel_terms(nlp.node(self.touchdown_kernel, u_td, ca.DM([0.0])),
-                                  IMPACT_TERMS)  # fmt: skip
+            impact = split_terms(nlp.node(self.touchdown_kernel, u_td, ca.DM([0.0])), IMPACT_TERMS)
             post, L_plus = impact_of(impact), impact["momentum"]
         else:
             post = post_impact(fn, zd, q_td, flight.v_touchdown)
@@ -378,7 +377,7 @@ class RunningProblem(GaitProblem):
         T_s, clock = stance_in_time(*args, orbit.L_plus)
         if T_s is None:
             reasons.append("the stance zero dynamics do not reach theta- (theta_dot vanishes)")
-            T_s = float(clock.end)
+            T_s = clock.end
         T_f = orbit.flight_duration
         t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
         stance = stance_samples(*args, clock, t_stance)

@@ -26,7 +26,7 @@ import numpy as np
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed, RobotModelError
-from planar_biped.gaits.kernel_form import NodeKernel
+from planar_biped.gaits.kernel_form import NodeKernel, split_terms
 from planar_biped.gaits.nlp import NLP
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
@@ -355,11 +355,7 @@ def stance_end(
     span = th_m - th_p
     qb, dh, ddh = bezier(alpha, s)
     terms = nlp.node(kernel, ca.vertcat(th_p + s * span, span, qb, dh, ddh), ca.DM([0.0]))
-    out, k = {}, 0
-    for name, size in layout.items():
-        out[name] = terms[k : k + size]
-        k += size
-    return out
+    return split_terms(terms, layout)
 
 
 @dataclass

@@ -82,7 +82,7 @@ def sample_step(problem: TransitionProblem, k: int, out: dict, *, c_P: float, mu
     T_s, clock = stance_in_time(*args, L_plus)
     if T_s is None:
         reasons.append(f"step {k + 1}: the zero dynamics do not reach theta-")
-        T_s = float(clock.end)
+        T_s = clock.end
     t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
     stance = stance_samples(*args, clock, t_stance)
     parts = [(t_stance, stance)]

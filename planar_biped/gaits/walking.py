@@ -297,7 +297,7 @@ class WalkingProblem(GaitProblem):
         duration, clock = stance_in_time(*args, orbit.delta * orbit.L_minus)
         if duration is None:
             reasons.append("the zero dynamics do not reach theta- (theta_dot vanishes)")
-            duration = float(clock.end)
+            duration = clock.end
         t_dense = np.linspace(0.0, duration, DENSE_SAMPLES)
         dense = stance_samples(*args, clock, t_dense)
         q_end, v_end = dense["q"][-1], dense["v"][-1]

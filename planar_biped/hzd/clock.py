@@ -109,14 +109,11 @@ def phase_clock(
         s_rate = kappa1 * L / span
         good = np.isfinite(s_rate) & (s_rate > 0) & (L2 > 0)
         bad = np.flatnonzero(~good)
-        last = n - 1 if bad.size == 0 else int(bad[0]) - 1
-        if last < 3:  # too short for the quadrature: only the stall below, if any
-            last = 0
-        t = cumulative_simpson(1.0 / s_rate[: last + 1], h) if last >= 3 else np.zeros(1)
-    keep = slice(0, last + 1)
-    s, L, s_rate, k2 = s[keep], L[keep], s_rate[keep], kappa2[keep]
-    reached = last == n - 1
-    b = int(bad[0]) if bad.size else n  # the first phase not reached
+        b = int(bad[0]) if bad.size else n  # the first phase not reached
+        last = b - 1 if b > 3 else 0  # too few phases for the quadrature: only the stall below
+        t = cumulative_simpson(1.0 / s_rate[: last + 1], h) if last else np.zeros(1)
+    s, L, s_rate, k2 = s[: last + 1], L[: last + 1], s_rate[: last + 1], kappa2[: last + 1]
+    reached = b == n
     if not reached and b >= 1 and L2[b] <= 0 < L2[b - 1]:
         # L^2 falls through 0 at s* (linear between two phases): theta_dot vanishes there,
         # reached from the last phase kept in 2 (s* - s) / s_rate as L ~ sqrt(s* - s)
