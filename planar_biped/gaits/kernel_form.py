@@ -18,9 +18,13 @@ Omega_k . K (Omega_k: the rows' multipliers and mu_k = d(lambda . O)/dc_k):
     jac g   = [dO/dx + dO/dc G ; blockdiag(D_rows,k) Zu],
     hess L  = H_xx + H_xc G + G' H_cx + G' H_cc G + sum_k Zu_k' H_K(u_k, Omega_k) Zu_k,
 
-with H the Hessian of lambda . O in (x, c). K's three functions are the same at every node
-(``map``), so their code is small and compiled once (:mod:`planar_biped.gaits.compiled`); the
-outer function is cheap."""
+with H the Hessian of lambda . O in (x, c). Only what is structurally there is evaluated: f
+and its gradient call the kernels whose terms f uses (walking: the impact's step length), and
+H_xc, H_cc have rows only for the terms O uses nonlinearly (of the 15 terms of a stance node,
+the two that the step's span multiplies), so G enters the Hessian through those rows alone.
+
+K's three functions are the same at every node (``map``), so their code is small and compiled
+once (:mod:`planar_biped.gaits.compiled`); the outer function is cheap."""
 
 from __future__ import annotations
 
@@ -127,8 +131,18 @@ def _linear_map(u: ca.SX, x: ca.SX) -> tuple[ca.DM, ca.DM]:
 
 
 def _blockdiag(stacked: ca.MX, width: int, count: int) -> ca.MX:
-    """The block diagonal of ``count`` horizontally stacked (rows x width) blocks."""
-    return ca.diagcat(*ca.horzsplit(stacked, [width * k for k in range(count + 1)]))
+    """The block diagonal of ``count`` horizontally stacked (rows x width) blocks: the same
+    nonzeros in the same (column-major) order, so one reinterpretation of the sparsity."""
+    ones = ca.DM(stacked.sparsity(), 1.0)
+    blocks = ca.diagcat(*ca.horzsplit(ones, [width * k for k in range(count + 1)]))
+    return ca.sparsity_cast(stacked, blocks.sparsity())
+
+
+def _curved(hessian: ca.Sparsity, n_x: int) -> list[int]:
+    """The positions in c of the terms that the outer Lagrangian uses nonlinearly: a
+    structural nonzero in their rows of its Hessian in w = (x, c)."""
+    rows = np.unique(np.asarray(hessian.get_triplet()[0]))
+    return [int(i) - n_x for i in rows if i >= n_x]
 
 
 def groups(calls: list[KernelCall]) -> list[list[KernelCall]]:
@@ -163,8 +177,13 @@ def kernel_derivatives(
     w = ca.vertcat(x, c)
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", n_out)
     lagrangian = lam_f * f + ca.dot(lam_g, g_outer)
-    outer = ca.Function("outer", [x, p, c], [f, g_outer])
-    outer_grad = ca.Function("outer_grad", [x, p, c], [ca.gradient(f, w)])
+    outer = ca.Function("outer", [x, p, c], [g_outer])
+    # the objective uses the terms of few kernels (walking: the step length at the impact):
+    # its value and gradient evaluate only those (a third of an iteration's kernel calls)
+    in_f = [ca.depends_on(f, ca.vertcat(*[call.terms for call in gr])) for gr in grouped]
+    c_f = ca.vertcat(*[call.terms for k, gr in enumerate(grouped) if in_f[k] for call in gr])
+    outer_f = ca.Function("outer_f", [x, p, c_f], [f])
+    outer_grad = ca.Function("outer_grad", [x, p, c_f], [ca.gradient(f, ca.vertcat(x, c_f))])
     outer_jac = ca.Function("outer_jac", [x, p, c], [ca.jacobian(g_outer, w)])
     H_ww, mu = ca.hessian(lagrangian, w)
     outer_hess = ca.Function("outer_hess", [x, p, c, lam_f, lam_g], [H_ww, mu[n_x:]])
@@ -194,17 +213,23 @@ def kernel_derivatives(
         D_terms.append(_blockdiag(J[n_r:, :], n_u, N))
         Zus.append(Zu)
     C = ca.vertcat(*terms)
-    f_mx, g_out = outer(X, P, C)
-    g_mx = ca.vertcat(g_out, *rows)
-    G = ca.vertcat(*[ca.mtimes(D, Zu) for D, Zu in zip(D_terms, Zus, strict=True)])  # dc/dx
+    g_mx = ca.vertcat(outer(X, P, C), *rows)
+    G_k = [ca.mtimes(D, Zu) for D, Zu in zip(D_terms, Zus, strict=True)]  # dc/dx by kernel
+    G = ca.vertcat(*G_k)
     J_w = outer_jac(X, P, C)
     kernel_jac = [ca.mtimes(D, Zu) for D, Zu in zip(D_rows, Zus, strict=True) if D is not None]
     jac = ca.vertcat(J_w[:, :n_x] + ca.mtimes(J_w[:, n_x:], G), *kernel_jac)
 
+    # only the terms that the outer Lagrangian uses nonlinearly (of a stance node: the two
+    # that the span multiplies) enter H_xc and H_cc, and so the chain rule there
     H, mu_c = outer_hess(X, P, C, LF, LG[:n_out])
-    H_xx, H_xc, H_cc = H[:n_x, :n_x], H[:n_x, n_x:], H[n_x:, n_x:]
-    cross = ca.mtimes(H_xc, G)
-    hess = H_xx + cross + cross.T + ca.mtimes(G.T, ca.mtimes(H_cc, G))
+    hess = H[:n_x, :n_x]
+    curved = _curved(H_ww.sparsity(), n_x)
+    if curved:
+        w_c = [n_x + i for i in curved]
+        G_c = G[curved, :]
+        cross = ca.mtimes(H[:n_x, w_c], G_c)
+        hess = hess + cross + cross.T + ca.mtimes(G_c.T, ca.mtimes(H[w_c, w_c], G_c))
     row, term = n_out, 0
     for kernel, N, Zu, U, Pn in nodes:
         n_u, _, n_r, n_t = kernel.sizes
@@ -215,8 +240,10 @@ def kernel_derivatives(
         row, term = row + n_r * N, term + n_t * N
         H_u = _blockdiag(kernel.hessian.map(N)(U, Pn, omega), n_u, N)
         hess = hess + ca.mtimes(Zu.T, ca.mtimes(H_u, Zu))
-    grad_w = outer_grad(X, P, C)
-    grad = grad_w[:n_x] + ca.mtimes(G.T, grad_w[n_x:])
+    C_f = ca.vertcat(*[t for k, t in enumerate(terms) if in_f[k]])
+    G_f = ca.vertcat(*[G_k[k] for k in range(len(G_k)) if in_f[k]])
+    f_mx, grad_w = outer_f(X, P, C_f), outer_grad(X, P, C_f)
+    grad = grad_w[:n_x] + ca.mtimes(G_f.T, grad_w[n_x:]) if any(in_f) else grad_w
     problem = {"x": X, "p": P, "f": f_mx, "g": g_mx}
     options = {
         "grad_f": ca.Function("nlp_grad_f", [X, P], [f_mx, grad],

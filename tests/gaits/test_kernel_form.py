@@ -84,3 +84,18 @@ def test_kernel_and_condensed_forms_reach_the_same_optimum(
     assert kernel.converged and condensed.converged
     for name in ("cot", "step_length", "step_duration", "u_max", "w_imp"):
         assert kernel.metrics[name] == pytest.approx(condensed.metrics[name], rel=1e-6), name
+
+
+def test_the_objective_evaluates_only_the_kernels_it_uses() -> None:
+    """Walking's cost of transport uses one kernel term (the step length at the impact): its
+    value and gradient must not evaluate the 30 stance nodes (a third of an iteration's kernel
+    work), while the constraints' Jacobian does."""
+    problem, options = problem_for("human_five_link", "walking").nlp._kernel_problem()
+
+    def calls(function: ca.Function) -> str:
+        return " ".join(str(function.instruction_MX(i)) for i in range(function.n_instructions()))
+
+    objective = ca.Function("f", [problem["x"], problem["p"]], [problem["f"]])
+    assert "stance_node" not in calls(options["grad_f"]) + calls(objective)
+    assert "stance_impact" in calls(options["grad_f"])
+    assert "stance_node_jac" in calls(options["jac_g"])
