@@ -166,6 +166,11 @@ class NLP:
         self.tie(name, variable, target, scale)
         return variable
 
+    @property
+    def lifted(self) -> list[str]:
+        """The names of the lifted (tied) variables, in tie order."""
+        return [name for name, _ in self._tied]
+
     def inline(self, expressions: list[ca.SX]) -> list[ca.SX]:
         """The expressions with every kernel placeholder replaced by the kernel's formula."""
         if not self._calls:

@@ -364,6 +364,7 @@ class StanceNodes:
 
     terms: list[ca.SX]  # each node's term placeholders
     L2: ca.SX  # (N,) L^2 at the nodes [kg^2 m^4/s^2], variables
+    L2_name: str  # their name in the NLP
     ratio: ca.SX  # (N,) kappa2 / kappa1
     integral: ca.SX  # int kappa2 / kappa1 dtheta over the stance (eq. 5)
     span: ca.SX
@@ -382,12 +383,15 @@ def stance_nodes(
     c_P: ca.SX,
     mu: ca.SX,
     height: float,
+    prefix: str = "",
 ) -> StanceNodes:
     """One kernel call per quadrature node (``alpha``, ``th_p``, ``th_m`` linear in the
     variables: the second Bézier points lifted), with L^2 at the nodes as variables tied to
-    the zero dynamics by :func:`stance_node_terms`."""
+    the zero dynamics by :func:`stance_node_terms` (named ``prefix`` + L2_nodes: a prefix per
+    stance where an NLP has several)."""
     N = Q.size
-    L2 = nlp.variable("L2_nodes", N, 1, scale=characteristic_momentum(zd.robot) ** 2)
+    name = f"{prefix}L2_nodes"
+    L2 = nlp.variable(name, N, 1, scale=characteristic_momentum(zd.robot) ** 2)
     span = th_m - th_p
     terms = []
     for k, s in enumerate(Q.nodes):
@@ -396,7 +400,7 @@ def stance_nodes(
         terms.append(nlp.node(kernel, u, ca.vertcat(c_P, mu, clearance(float(s), height))))
     ratio = ca.vertcat(*[t[RATIO] for t in terms])
     integral = span * ca.dot(ca.DM(Q.weights), ratio)
-    return StanceNodes(terms, L2, ratio, integral, span)
+    return StanceNodes(terms, L2, name, ratio, integral, span)
 
 
 def stance_node_terms(
@@ -418,7 +422,7 @@ def stance_node_terms(
     robot = zd.robot
     span = nodes.span
     target = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ nodes.ratio)
-    nlp.tie("L2_nodes", nodes.L2, target, scale=characteristic_momentum(robot) ** 2)
+    nlp.tie(nodes.L2_name, nodes.L2, target, scale=characteristic_momentum(robot) ** 2)
     if limits is not None:
         for t in nodes.terms:
             constrain_efforts(limits, robot, t[TORQUE])

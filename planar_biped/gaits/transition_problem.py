@@ -26,6 +26,14 @@ corrected eq. 5, DESIGN.md). The constraints are the periodic gaits' (ground for
 swing clearance, impulse and its friction, lift-off, knees, theta_dot > 0). The cost is the
 electric energy of all transition steps (eq. 6 integrand, exact through slacks) divided by
 m g times the distance they cover, comparable with the periodic gaits' cot.
+
+Like the gaits' NLPs it has two forms (``PLANAR_BIPED_NLP``): by default each stance's nodes
+and ends and each flight's nodes are the periodic gaits' compiled kernels
+(:mod:`planar_biped.gaits.kernel_form`; their inputs linear in the variables, so a stance's
+start, its second Bézier points and the points fixed by the target orbit are lifted), the
+impacts between steps stay in the outer graph; ``condensed`` is one SX graph differentiated
+whole. The walk -> run step at 1.8 m/s takes 4 s instead of 13 s, most of it no longer
+building the exact Hessian.
 """
 
 from __future__ import annotations
@@ -47,19 +55,31 @@ from planar_biped.defaults import (
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.flight import flight_terms
+from planar_biped.gaits.compiled import load_kernels
+from planar_biped.gaits.flight import flight_kernel, flight_node_terms, flight_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
+    check_form,
     constrain_impulse,
     constrain_knees,
+    nlp_form,
     post_impact,
 )
-from planar_biped.gaits.stance import knee_bounds, stance_integrals, stance_terms
+from planar_biped.gaits.stance import (
+    end_kernel,
+    knee_bounds,
+    stance_end,
+    stance_integrals,
+    stance_kernel,
+    stance_node_terms,
+    stance_nodes,
+    stance_terms,
+)
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics, StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.robot import Robot
-from planar_biped.model.scales import Scales
+from planar_biped.model.scales import Scales, characteristic_momentum
 
 DIRECTIONS = ("walk_to_run", "run_to_walk")
 # Gauss nodes of a transition stance: more than the periodic gaits' 30, since a transition
@@ -141,6 +161,11 @@ class Boundary:
         return out
 
 
+def _kept(name: str, value: ca.SX, scale: float = 1.0) -> ca.SX:
+    """``value`` itself (the condensed form lifts nothing)."""
+    return value
+
+
 def _vector(nlp: NLP, name: str, size: int) -> ca.SX:
     return ca.vertcat(*[nlp.parameter(f"{name}[{i}]") for i in range(size)])
 
@@ -159,6 +184,7 @@ class TransitionProblem:
         flight_degree: int = FLIGHT_DEGREE,
         flight_nodes: int = FLIGHT_NODES,
         functions: RobotFunctions | None = None,
+        form: str | None = None,
     ) -> None:
         if direction not in DIRECTIONS or steps not in (1, 2):
             raise ValueError(
@@ -172,6 +198,12 @@ class TransitionProblem:
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.quadrature = gauss_legendre(nodes)
         self.flight_quadrature = gauss_legendre(flight_nodes)
+        # the stances' nodes and ends as the gaits' compiled kernels (gaits.kernel_form; the
+        # flights and impacts stay in the outer graph), or the condensed form
+        self.kernel_form = (check_form(form) if form else nlp_form()) == "kernel"
+        self.kernel = stance_kernel(self.zd) if self.kernel_form else None
+        self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
+        self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
         self.swing_clearance = SWING_CLEARANCE
         self.min_flight = MIN_FLIGHT
         self._build()
@@ -181,42 +213,48 @@ class TransitionProblem:
         """Stance of step k from start = (alpha_0, theta+, dq_b/dtheta(+), L+^2)."""
         robot, zd, M = self.robot, self.zd, self.degree
         alpha_0, th_p, direction, L2_plus = start
+        # kernel form: the kernels' inputs linear in the variables, so the stance's start (a
+        # parameter or the previous impact's result) and the points it fixes are lifted
+        lift = nlp.lift if self.kernel_form else _kept
+        alpha_0, th_p = lift(f"{k}.alpha_0", alpha_0), lift(f"{k}.theta_plus", th_p)
         if last and self.kind == "walking":  # the walking orbit's pre-impact state
-            th_m = par["theta_minus"]
+            th_m = lift(f"{k}.theta_minus", par["theta_minus"])
             A = nlp.variable(f"{k}.alpha", 4, M - 3, *knee_bounds(robot, M - 3))
             alpha_prev = par["alpha_end"] - (th_m - th_p) / M * par["direction_end"]
             constrain_knees(nlp, robot, alpha_prev)
-            A = ca.horzcat(A, alpha_prev, par["alpha_end"])
+            A = ca.horzcat(A, lift(f"{k}.alpha_end", ca.horzcat(alpha_prev, par["alpha_end"])))
         else:
             A = nlp.variable(f"{k}.alpha", 4, M - 1, *knee_bounds(robot, M - 1))
             th_m = nlp.variable(f"{k}.theta_minus", 1, 1, -1.2, 1.2)
         span = th_m - th_p
         nlp.constrain("theta- > theta+", span, MIN_SPAN)
-        alpha_1 = alpha_0 + span / M * direction  # HZD invariance (velocity)
+        alpha_1 = lift(f"{k}.alpha_1", alpha_0 + span / M * direction)  # HZD invariance
         constrain_knees(nlp, robot, alpha_1)
         alpha = ca.horzcat(alpha_0, alpha_1, A)
-        integrals = stance_integrals(zd, self.quadrature, alpha, th_p, th_m)
         energy = Scales.of(robot).energy
         sigma = nlp.variable(f"{k}.slack", 4, self.quadrature.size, 0.0, np.inf, scale=energy)
-        stance = stance_terms(
-            nlp,
-            zd,
-            self.quadrature,
-            integrals,
-            L2_plus,
-            sigma,
-            alpha=alpha,
-            th_p=th_p,
-            th_m=th_m,
-            c_P=par["c_P"],
-            mu=par["mu"],
-            height=self.swing_clearance,
-            lift_off=self.kind == "running",
-        )
-        L2_minus = L2_plus + 2 * integrals.integral
+        where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
+        physics = {"mu": par["mu"], "lift_off": self.kind == "running"}
+        if self.kernel_form:
+            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
+            nodes = stance_nodes(
+                nlp, zd, self.kernel, self.quadrature, sigma, **where, c_P=par["c_P"],
+                mu=par["mu"], height=self.swing_clearance, prefix=f"{k}.",
+            )  # fmt: skip
+            stance = stance_node_terms(
+                nlp, zd, self.quadrature, nodes, L2_plus, sigma, ends=ends, **physics
+            )
+            integral, end = nodes.integral, ends[1][1]
+        else:
+            integrals = stance_integrals(zd, self.quadrature, alpha, th_p, th_m)
+            stance = stance_terms(
+                nlp, zd, self.quadrature, integrals, L2_plus, sigma, **where, c_P=par["c_P"],
+                height=self.swing_clearance, **physics,
+            )  # fmt: skip
+            integral, end = integrals.integral, named(zd.unit, 1.0, alpha, th_p, th_m)
+        L2_minus = L2_plus + 2 * integral
         scale = (robot.mass * robot.segment_lengths()[0][0] ** 2) ** 2  # [kg m^2]^2
         nlp.constrain("L- > 0 at the end of stance", L2_minus / scale, 1e-4)
-        end = named(zd.unit, 1.0, alpha, th_p, th_m)
         L_minus = ca.sqrt(ca.fmax(L2_minus, 1e-12))
         theta_dot = end["kappa1"] * L_minus
         if last and self.kind == "walking":
@@ -238,10 +276,12 @@ class TransitionProblem:
             "stance_duration": stance.duration,
         }
 
-    def _flight(self, nlp: NLP, k: int, q_lo, v_lo, last: bool, par: dict) -> dict:
-        """Flight of step k from the lift-off state (running steps)."""
+    def _flight(self, nlp: NLP, k: int, stance: dict, last: bool, par: dict) -> dict:
+        """Flight of step k from the lift-off state of its ``stance`` (running steps)."""
         robot, fn, Mf = self.robot, self.functions, self.flight_degree
         units = Scales.of(robot)
+        q_lo, v_lo = stance["q_end"], stance["v_end"]
+        lift = nlp.lift if self.kernel_form else _kept  # the flight kernels' inputs linear
         T_f = nlp.variable(
             f"{k}.flight_duration", 1, 1, MIN_FLIGHT, 0.6 * units.time, scale=units.time
         )
@@ -249,28 +289,25 @@ class TransitionProblem:
             Af = nlp.variable(f"{k}.alpha_flight", 4, Mf - 3, *knee_bounds(robot, Mf - 3))
             prev = par["alpha_end"] - T_f / Mf * par["direction_end"]
             constrain_knees(nlp, robot, prev)
-            Af = ca.horzcat(Af, prev, par["alpha_end"])
+            Af = ca.horzcat(Af, lift(f"{k}.alpha_flight_end", ca.horzcat(prev, par["alpha_end"])))
         else:
             Af = nlp.variable(f"{k}.alpha_flight", 4, Mf - 1, *knee_bounds(robot, Mf - 1))
-        alpha_f = ca.horzcat(q_lo[3:], q_lo[3:] + T_f / Mf * v_lo[3:], Af)
+        joints = stance["alpha"][:, -1]  # = q_lo[3:], the stance's last Bézier points
+        alpha_f1 = lift(f"{k}.alpha_flight_1", joints + T_f / Mf * v_lo[3:])
+        alpha_f = ca.horzcat(joints, alpha_f1, Af)
         constrain_knees(nlp, robot, alpha_f[:, 1])
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
+        L_com = lift(f"{k}.L_com", L_com, scale=characteristic_momentum(robot))
         nodes = self.flight_quadrature.size
         sigma = nlp.variable(f"{k}.slack_flight", 4, nodes, 0.0, np.inf, scale=units.energy)
-        flight = flight_terms(
-            nlp,
-            self.fz,
-            self.flight_quadrature,
-            sigma,
-            alpha_f=alpha_f,
-            T_f=T_f,
-            q_lo=q_lo,
-            com_lo=com_lo,
-            vcom_lo=vcom_lo,
-            L_com=L_com,
-            c_P=par["c_P"],
-        )
+        where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
+                 "vcom_lo": vcom_lo, "L_com": L_com, "c_P": par["c_P"]}  # fmt: skip
+        Qf = self.flight_quadrature
+        if self.kernel_form:
+            flight = flight_node_terms(nlp, self.fz, self.flight_kernel, Qf, sigma, **where)
+        else:
+            flight = flight_terms(nlp, self.fz, Qf, sigma, **where)
         q_td, v_td = flight.q_touchdown, flight.v_touchdown
         if last:
             nlp.constrain(
@@ -318,6 +355,8 @@ class TransitionProblem:
     # ---- the whole problem -----------------------------------------------------------------
     def _build(self) -> None:
         nlp = NLP()
+        if self.kernel_form:
+            nlp.kernel_loader = load_kernels
         par = {name: nlp.parameter(name) for name in ("c_P", "mu", "theta_plus", "L_plus")}
         par.update(theta_minus=nlp.parameter("theta_minus"), L_minus=nlp.parameter("L_minus"))
         for name, size in (
@@ -334,7 +373,7 @@ class TransitionProblem:
             last = k == self.steps - 1
             step = self._stance(nlp, k, start, last, par)
             if self.kind == "running":
-                step.update(self._flight(nlp, k, step["q_end"], step["v_end"], last, par))
+                step.update(self._flight(nlp, k, step, last, par))
                 work = work + step["flight_work"]
             elif not last:
                 nlp.constrain("swing foot touches down at theta-", step["swing"][1], 0.0, 0.0)
@@ -385,11 +424,13 @@ class TransitionProblem:
     def with_slack(self, values: dict, params: dict[str, float]) -> np.ndarray:
         """A variable vector from named values (those of a problem with another number of
         nodes will do) with every slack just above its integrand."""
-        values = {name: value for name, value in values.items() if "slack" not in name}
+        derived = set(self.nlp.lifted)  # recomputed below, whatever the values' node count
+        values = {n: v for n, v in values.items() if "slack" not in n and n not in derived}
         for k in range(self.steps):
             values[f"{k}.slack"] = np.zeros((4, self.quadrature.size))
             if self.kind == "running":
                 values[f"{k}.slack_flight"] = np.zeros((4, self.flight_quadrature.size))
+        values = self.nlp.complete(values, params)  # lifted variables: their targets here
         out = self.output_values(self.nlp.pack(values), params)
         for k in range(self.steps):
             for slack, rate in (
