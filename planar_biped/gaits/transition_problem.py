@@ -30,10 +30,10 @@ m g times the distance they cover, comparable with the periodic gaits' cot.
 Like the gaits' NLPs it has two forms (``PLANAR_BIPED_NLP``): by default each stance's nodes
 and ends and each flight's nodes are the periodic gaits' compiled kernels
 (:mod:`planar_biped.gaits.kernel_form`; their inputs linear in the variables, so a stance's
-start, its second Bézier points and the points fixed by the target orbit are lifted), the
-impacts between steps stay in the outer graph; ``condensed`` is one SX graph differentiated
-whole. The walk -> run step at 1.8 m/s takes 4 s instead of 13 s, most of it no longer
-building the exact Hessian.
+start, its second Bézier points and the points fixed by the target orbit are lifted), and an
+impact between two steps is running's touchdown kernel (pitch and velocity lifted);
+``condensed`` is one SX graph differentiated whole. The walk -> run step at 1.8 m/s takes 4 s
+instead of 13 s, most of it no longer building the exact Hessian.
 """
 
 from __future__ import annotations
@@ -57,13 +57,17 @@ from planar_biped.defaults import (
 from planar_biped.gait import Gait
 from planar_biped.gaits.compiled import load_kernels
 from planar_biped.gaits.flight import flight_kernel, flight_node_terms, flight_terms
+from planar_biped.gaits.kernel_form import split_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
+    IMPACT_TERMS,
     check_form,
     constrain_impulse,
     constrain_knees,
+    impact_of,
     nlp_form,
     post_impact,
+    touchdown_kernel,
 )
 from planar_biped.gaits.stance import (
     end_kernel,
@@ -204,6 +208,8 @@ class TransitionProblem:
         self.kernel = stance_kernel(self.zd) if self.kernel_form else None
         self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
         self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
+        kernel = touchdown_kernel(self.functions, self.zd) if self.kernel_form else None
+        self.touchdown_kernel = kernel  # the impacts between steps (running's touchdown's)
         self.swing_clearance = SWING_CLEARANCE
         self.min_flight = MIN_FLIGHT
         self._build()
@@ -330,11 +336,26 @@ class TransitionProblem:
             "flight_energy_rate": flight.energy_rate,
         }
 
-    def _impact(self, nlp: NLP, q, v, foot1, par: dict) -> tuple:
-        """Touchdown of foot 1 and relabelling: the next stance's start (HZD invariance)."""
+    def _impact(self, nlp: NLP, k: int, step: dict, par: dict) -> tuple:
+        """Touchdown of foot 1 at the end of step k and relabelling: the next stance's start
+        (HZD invariance)."""
         fn, m, c_b = self.functions, self.robot.mass, ca.DM(self.zd.c_b)
         units = Scales.of(self.robot)  # rows in the robot's units (model.scales)
-        post = post_impact(fn, self.zd, q, v)
+        q, v = step["q_end"], step["v_end"]
+        # the joints at touchdown: the last Bézier points of the flight or of the stance
+        joints = step["alpha_flight" if self.kind == "running" else "alpha"][:, -1]
+        if self.kernel_form:  # running's touchdown kernel, its other inputs lifted
+            u = ca.vertcat(
+                nlp.lift(f"{k}.touchdown_pitch", q[2]),
+                joints,
+                nlp.lift(f"{k}.touchdown_base_velocity", v[:2], scale=units.speed),
+                nlp.lift(f"{k}.touchdown_rates", v[2:], scale=units.rate),
+            )
+            impact = split_terms(nlp.node(self.touchdown_kernel, u, ca.DM([0.0])), IMPACT_TERMS)
+            post, L_plus, pitch = impact_of(impact), impact["momentum"], u[0]
+        else:
+            post, pitch = post_impact(fn, self.zd, q, v), q[2]
+            L_plus = fn.momentum(q, post.v_plus, step["swing"])
         constrain_impulse(nlp, post.impulse, par["mu"], self.robot, units.speed)
         if self.kind == "walking":
             nlp.constrain(
@@ -345,12 +366,11 @@ class TransitionProblem:
             )
         rate = units.rate
         nlp.constrain("theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * rate, scale=rate)
-        alpha_0 = ca.DM(self.zd.swap_joints()) @ q[3:]
-        L_plus = fn.momentum(q, post.v_plus, foot1)
+        alpha_0 = ca.DM(self.zd.swap_joints()) @ joints
         per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
         nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
         direction = post.joint_rates / post.theta_dot  # dq_b/dtheta after the impact
-        return alpha_0, q[2] + ca.dot(c_b, alpha_0), direction, L_plus**2
+        return alpha_0, pitch + ca.dot(c_b, alpha_0), direction, L_plus**2
 
     # ---- the whole problem -----------------------------------------------------------------
     def _build(self) -> None:
@@ -383,7 +403,7 @@ class TransitionProblem:
             nlp.constrain("step length > 0", step["step_length"], MIN_STEP * length, scale=length)
             distance = distance + step["step_length"]
             if not last:
-                start = self._impact(nlp, step["q_end"], step["v_end"], step["swing"], par)
+                start = self._impact(nlp, k, step, par)
             outputs.update({f"{k}.{name}": value for name, value in step.items()})
         weight = self.robot.mass * self.robot.gravity_acceleration
         nlp.objective = work / (weight * distance)
