@@ -202,14 +202,14 @@ class TransitionProblem:
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.quadrature = gauss_legendre(nodes)
         self.flight_quadrature = gauss_legendre(flight_nodes)
-        # the stances' nodes and ends as the gaits' compiled kernels (gaits.kernel_form; the
-        # flights and impacts stay in the outer graph), or the condensed form
+        # the stances, flights and impacts between steps as the gaits' compiled kernels
+        # (gaits.kernel_form), or the condensed form
         self.kernel_form = (check_form(form) if form else nlp_form()) == "kernel"
-        self.kernel = stance_kernel(self.zd) if self.kernel_form else None
-        self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
-        self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
-        kernel = touchdown_kernel(self.functions, self.zd) if self.kernel_form else None
-        self.touchdown_kernel = kernel  # the impacts between steps (running's touchdown's)
+        kernels = self.kernel_form
+        self.kernel = stance_kernel(self.zd) if kernels else None
+        self.end_kernel = end_kernel(self.zd) if kernels else None
+        self.flight_kernel = flight_kernel(self.fz) if kernels else None
+        self.touchdown_kernel = touchdown_kernel(self.functions, self.zd) if kernels else None
         self.swing_clearance = SWING_CLEARANCE
         self.min_flight = MIN_FLIGHT
         self._build()
