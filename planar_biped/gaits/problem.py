@@ -27,7 +27,7 @@ from planar_biped.defaults import MIN_IMPULSE
 from planar_biped.errors import BadInput
 from planar_biped.gait import Gait
 from planar_biped.gaits.compiled import load_kernels
-from planar_biped.gaits.kernel_form import NodeKernel
+from planar_biped.gaits.kernel_form import NodeKernel, split_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.stance import (
     LIMIT_TOLERANCE,
@@ -110,6 +110,22 @@ def impact_of(terms: dict[str, ca.SX]) -> PostImpact:
     :func:`touchdown_kernel` call (by name)."""
     return PostImpact(terms["v_plus"], terms["impulse"], terms["released_foot_velocity"],
                       terms["theta_dot"], terms["joint_rates"])  # fmt: skip
+
+
+def touchdown(
+    nlp: NLP, kernel: NodeKernel, q, v, joints, units: Scales, prefix: str = ""
+) -> tuple[dict[str, ca.SX], ca.SX]:
+    """A call of :func:`touchdown_kernel` at (q, v-): its inputs that are not linear in the
+    variables lifted (the pitch, v-; ``joints`` are q_b there, the last Bézier points). Returns
+    the impact's terms (:data:`IMPACT_TERMS`) and the lifted pitch [rad]."""
+    pitch = nlp.lift(f"{prefix}touchdown_pitch", q[2])
+    u = ca.vertcat(
+        pitch,
+        joints,
+        nlp.lift(f"{prefix}touchdown_base_velocity", v[:2], scale=units.speed),
+        nlp.lift(f"{prefix}touchdown_rates", v[2:], scale=units.rate),
+    )
+    return split_terms(nlp.node(kernel, u, ca.DM([0.0])), IMPACT_TERMS), pitch
 
 
 def second_points(alpha_0: ca.SX, span: ca.SX, degree: int, post: PostImpact) -> ca.SX:

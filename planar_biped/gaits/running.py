@@ -45,10 +45,8 @@ from planar_biped.gaits.flight import (
     flight_samples,
     flight_terms,
 )
-from planar_biped.gaits.kernel_form import split_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
-    IMPACT_TERMS,
     GaitProblem,
     constrain_impulse,
     constrain_knees,
@@ -56,6 +54,7 @@ from planar_biped.gaits.problem import (
     impact_of,
     post_impact,
     second_points,
+    touchdown,
     touchdown_kernel,
 )
 from planar_biped.gaits.stance import (
@@ -169,14 +168,9 @@ class RunningProblem(GaitProblem):
             flight = flight_terms(nlp, fz, Qf, sigma_f, **where)
         q_td, foot1_td = flight.q_touchdown, flight.foot1_touchdown
         if self.kernel_form:  # the touchdown kernel's inputs lifted: pitch and v-
-            v_td = flight.v_touchdown
-            u_td = ca.vertcat(
-                nlp.lift("touchdown_pitch", q_td[2]),
-                q_td[3:],  # the flight's last Bézier points: variables
-                nlp.lift("touchdown_base_velocity", v_td[:2], scale=units.speed),
-                nlp.lift("touchdown_rates", v_td[2:], scale=units.rate),
-            )
-            impact = split_terms(nlp.node(self.touchdown_kernel, u_td, ca.DM([0.0])), IMPACT_TERMS)
+            # q_td[3:]: the flight's last Bézier points, variables
+            impact, _ = touchdown(nlp, self.touchdown_kernel, q_td, flight.v_touchdown,
+                                  q_td[3:], units)  # fmt: skip
             post, L_plus = impact_of(impact), impact["momentum"]
         else:
             post = post_impact(fn, zd, q_td, flight.v_touchdown)

@@ -57,16 +57,15 @@ from planar_biped.defaults import (
 from planar_biped.gait import Gait
 from planar_biped.gaits.compiled import load_kernels
 from planar_biped.gaits.flight import flight_kernel, flight_node_terms, flight_terms
-from planar_biped.gaits.kernel_form import split_terms
 from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
-    IMPACT_TERMS,
     check_form,
     constrain_impulse,
     constrain_knees,
     impact_of,
     nlp_form,
     post_impact,
+    touchdown,
     touchdown_kernel,
 )
 from planar_biped.gaits.stance import (
@@ -344,15 +343,9 @@ class TransitionProblem:
         q, v = step["q_end"], step["v_end"]
         # the joints at touchdown: the last Bézier points of the flight or of the stance
         joints = step["alpha_flight" if self.kind == "running" else "alpha"][:, -1]
-        if self.kernel_form:  # running's touchdown kernel, its other inputs lifted
-            u = ca.vertcat(
-                nlp.lift(f"{k}.touchdown_pitch", q[2]),
-                joints,
-                nlp.lift(f"{k}.touchdown_base_velocity", v[:2], scale=units.speed),
-                nlp.lift(f"{k}.touchdown_rates", v[2:], scale=units.rate),
-            )
-            impact = split_terms(nlp.node(self.touchdown_kernel, u, ca.DM([0.0])), IMPACT_TERMS)
-            post, L_plus, pitch = impact_of(impact), impact["momentum"], u[0]
+        if self.kernel_form:  # running's touchdown kernel
+            impact, pitch = touchdown(nlp, self.touchdown_kernel, q, v, joints, units, f"{k}.")
+            post, L_plus = impact_of(impact), impact["momentum"]
         else:
             post, pitch = post_impact(fn, self.zd, q, v), q[2]
             L_plus = fn.momentum(q, post.v_plus, step["swing"])
