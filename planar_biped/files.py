@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import json
 import os
 import stat
 import subprocess
@@ -43,6 +44,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def json_text(doc: dict) -> str:
+    """``doc`` as JSON text, one top-level key per line, each value compact: written by the
+    C encoder (an ``indent`` would use Python's own, 10x slower on a gait's samples)."""
+    items = [f" {json.dumps(key)}: {json.dumps(value)}" for key, value in doc.items()]
+    return "{\n" + ",\n".join(items) + "\n}\n"
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

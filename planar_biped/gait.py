@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from planar_biped.errors import GaitFileError
-from planar_biped.files import atomic_write_text, provenance
+from planar_biped.files import atomic_write_text, json_text, provenance
 
 FORMAT = "planar_biped.gait"
 VERSION = 1
@@ -369,7 +369,7 @@ def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
     gait = with_urdf_text(gait)
     if not gait.provenance:
         gait = replace(gait, provenance=provenance())
-    return atomic_write_text(path, json.dumps(gait.to_dict(), indent=1) + "\n")
+    return atomic_write_text(path, json_text(gait.to_dict()))
 
 
 def load_gait(path: str | os.PathLike) -> Gait:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from planar_biped.errors import GaitFileError
-from planar_biped.files import atomic_write_text
+from planar_biped.files import atomic_write_text, json_text
 from planar_biped.gait import GAITS, METRICS, Gait, Trajectory
 
 FORMAT = "planar_biped.sequence"
@@ -190,7 +190,7 @@ def provenance(command: str | None = None) -> dict[str, Any]:
 
 def save_sequence(sequence: Sequence, path: str | os.PathLike) -> Path:
     """Write a sequence file atomically."""
-    return atomic_write_text(path, json.dumps(sequence.to_dict(), indent=1) + "\n")
+    return atomic_write_text(path, json_text(sequence.to_dict()))
 
 
 def read_json(path: str | os.PathLike, what: str = "file") -> Any:

@@ -23,6 +23,7 @@ another robot or mapping gets another library and an edited URDF a new one.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import importlib.metadata
 import os
@@ -76,6 +77,7 @@ def library_path(kernel: NodeKernel) -> Path:
     return cache_dir() / f"{kernel.name}-{key[:32]}.so"
 
 
+@functools.cache
 def _package_version() -> str:
     try:
         return importlib.metadata.version("planar_biped")

@@ -141,8 +141,7 @@ def _blockdiag(stacked: ca.MX, width: int, count: int) -> ca.MX:
 def _curved(hessian: ca.Sparsity, n_x: int) -> list[int]:
     """The positions in c of the terms that the outer Lagrangian uses nonlinearly: a
     structural nonzero in their rows of its Hessian in w = (x, c)."""
-    rows = np.unique(np.asarray(hessian.get_triplet()[0]))
-    return [int(i) - n_x for i in rows if i >= n_x]
+    return [i - n_x for i in sorted(set(hessian.row())) if i >= n_x]
 
 
 def groups(calls: list[KernelCall]) -> list[list[KernelCall]]:
@@ -195,9 +194,7 @@ def kernel_derivatives(
     for group in grouped:
         kernel = loaded[group[0].kernel.name]
         n_u, N = kernel.sizes[0], len(group)
-        maps = [_linear_map(call.u, x) for call in group]
-        Zu = ca.DM(ca.vertcat(*[Z for Z, _ in maps]))  # (N n_u) x n_x
-        zu = ca.DM(ca.vertcat(*[z for _, z in maps]))
+        Zu, zu = _linear_map(ca.vertcat(*[call.u for call in group]), x)  # (N n_u) x n_x
         params = ca.Function("node_params", [p], [ca.horzcat(*[call.p for call in group])])
         U = ca.reshape(ca.mtimes(Zu, X) + zu, n_u, N)
         nodes.append((kernel, N, Zu, U, params(P)))

@@ -103,6 +103,8 @@ class NLP:
         self._calls: list[KernelCall] = []
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
         self._kernel_built: tuple[dict, dict] | None = None  # the kernel form's problem
+        self._expanded: list[ca.SX] = []  # the kernel calls' terms, expanded (:meth:`inline`)
+        self._targets: tuple[int, ca.Function] | None = None  # (ties, their function)
         # the kernels to evaluate in the solver (e.g. compiled): kernels -> kernels; None: the
         # condensed form, every kernel call inlined into one SX graph differentiated whole
         self.kernel_loader = None
@@ -176,8 +178,14 @@ class NLP:
         if not self._calls:
             return list(expressions)
         placeholders = [call.terms for call in self._calls]
-        formulas = [call.kernel.value(call.u, call.p)[1] for call in self._calls]
-        return ca.substitute(list(expressions), placeholders, formulas)
+        return ca.substitute(list(expressions), placeholders, self._formulas())
+
+    def _formulas(self) -> list[ca.SX]:
+        """The kernel calls' terms as formulas of x and p (expanded once per call: the
+        expansion, not the substitution, is what costs)."""
+        for call in self._calls[len(self._expanded) :]:
+            self._expanded.append(call.kernel.value(call.u, call.p)[1])
+        return self._expanded
 
     def complete(self, values: dict[str, np.ndarray], params: dict | None = None) -> dict:
         """``values`` with every tied variable set to its target, in tie order (a target may
@@ -188,7 +196,10 @@ class NLP:
         for b in self._blocks:
             values.setdefault(b.name, np.zeros(b.shape))
         p = [(params or {}).get(n, 0.0) for n in self._param_names]
-        targets = self.function("tied", {name: t for name, t in self._tied})
+        if self._targets is None or self._targets[0] != len(self._tied):
+            tied = self.function("tied", {name: t for name, t in self._tied})
+            self._targets = (len(self._tied), tied)
+        targets = self._targets[1]
         for name, _ in self._tied:
             value = np.asarray(named_value(targets, self.pack(values, complete=False), p, name))
             values[name] = np.nan_to_num(value, nan=0.0)
