@@ -7,7 +7,8 @@ condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
 (``form="condensed"``, ``PLANAR_BIPED_NLP=condensed`` for a whole process). The figures:
 
 - ``process_second_run``: ``planar-biped optimize walking --speed 2 --out FILE`` as a fresh
-  process with the kernel cache filled (median of 3; 1 with --quick);
+  process with the kernel cache filled (median of 3; 1 with --quick), Python's bytecode cache
+  on (``PYTHONDONTWRITEBYTECODE`` removed from the environment, as a user's Python has it);
 - ``process_first_run``: the same with an empty cache (the kernels are built into it);
 - ``walking_solve_cold`` / ``_warm``, ``running_solve_cold`` / ``_warm``: IPOPT at 2 m/s from
   the default guess, and from the 2.1 m/s solution with its multipliers (the NLP and its IPOPT
@@ -82,8 +83,12 @@ def process_figures(results: dict, repeats: int) -> None:
     folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
     args = ["optimize", "walking", "--speed", "2", "--out", os.path.join(folder, "w.json")]
     cache = os.path.join(folder, "cache")
-    new = dict(os.environ, PLANAR_BIPED_CACHE_DIR=cache, PLANAR_BIPED_NLP="kernel")
-    old = dict(os.environ, PLANAR_BIPED_NLP="condensed")
+    # Python's own bytecode cache, as on a user's machine (pip writes it at install, Python at
+    # the first import): a workplace that sets PYTHONDONTWRITEBYTECODE recompiles every module
+    # of the package in every process (0.05 s)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    new = dict(env, PLANAR_BIPED_CACHE_DIR=cache, PLANAR_BIPED_NLP="kernel")
+    old = dict(env, PLANAR_BIPED_NLP="condensed")
     try:
         first, memory = process(args, new)  # an empty cache: the kernels are built
         walls = {"new": [], "old": []}

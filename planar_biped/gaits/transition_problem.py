@@ -399,8 +399,13 @@ class TransitionProblem:
                 start = self._impact(nlp, k, step, par)
             outputs.update({f"{k}.{name}": value for name, value in step.items()})
         weight = self.robot.mass * self.robot.gravity_acceleration
-        nlp.objective = work / (weight * distance)
-        outputs["cot"] = nlp.objective
+        # the distance lifted: the cot's Hessian then couples the work's variables with it
+        # alone, not with every variable the step lengths depend on (in 2 steps a dense
+        # block of 100k nonzeros, 7 s to build)
+        lift = nlp.lift if self.kernel_form else _kept
+        travelled = lift("distance", distance, scale=Scales.of(self.robot).length)
+        nlp.objective = work / (weight * travelled)
+        outputs["cot"] = work / (weight * distance)
         outputs["distance"] = distance
         self.outputs = nlp.function("transition_outputs", outputs)
         nlp.build()
