@@ -194,7 +194,11 @@ def kernel_derivatives(
     for group in grouped:
         kernel = loaded[group[0].kernel.name]
         n_u, N = kernel.sizes[0], len(group)
-        Zu, zu = _linear_map(ca.vertcat(*[call.u for call in group]), x)  # (N n_u) x n_x
+        # per call: one Jacobian of all of them sums in another order (1e-15 apart) and
+        # IPOPT then takes another path
+        maps = [_linear_map(call.u, x) for call in group]
+        Zu = ca.DM(ca.vertcat(*[Z for Z, _ in maps]))  # (N n_u) x n_x
+        zu = ca.DM(ca.vertcat(*[z for _, z in maps]))
         params = ca.Function("node_params", [p], [ca.horzcat(*[call.p for call in group])])
         U = ca.reshape(ca.mtimes(Zu, X) + zu, n_u, N)
         nodes.append((kernel, N, Zu, U, params(P)))
