@@ -253,10 +253,14 @@ class RunningProblem(GaitProblem):
 
     # ---- initial points -------------------------------------------------------------
     def _with_slack(self, values: dict, speed: float) -> np.ndarray:
+        """``values`` with slacks just above the integrands' mechanical parts (c_P = 0), as
+        walking.s (``WalkingProblem._with_slack``; with the electric power, running at
+        2 m/s from the default guess takes 145 instead of 117 iterations, to an optimum
+        1.5e-4 dearer)."""
         values = dict(values)
         values["slack"] = np.zeros((4, self.quadrature.size))
         values["slack_flight"] = np.zeros((4, self.flight_quadrature.size))
-        out = self.output_values(self.nlp.pack(values), speed)
+        out = self.output_values(self.nlp.pack(values), speed, c_P=0.0)
         for key, name in (("slack", "stance_energy_rate"), ("slack_flight", "flight_energy_rate")):
             rate = np.nan_to_num(out[name], nan=0.0)
             values[key] = np.maximum(rate, 0.0) + self.units.energy

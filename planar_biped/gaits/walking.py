@@ -208,13 +208,17 @@ class WalkingProblem(GaitProblem):
         return nlp
 
     def _with_slack(self, alpha_free: np.ndarray, theta_minus: float, speed: float):
-        """A full variable vector with slacks just above the integrand at that point."""
+        """A full variable vector with slacks just above the integrand's mechanical part
+        (c_P = 0) at that point: the electric rows start violated and IPOPT's first
+        iterations, at a large barrier, fix them. (Measured: slacks above the electric power
+        itself send walking at 2 m/s from the default guess to a local optimum 43 % dearer,
+        cot 0.2016 in 134 iterations instead of 0.1413 in 64.)"""
         values = {
             "alpha": alpha_free,
             "theta_minus": theta_minus,
             "slack": np.zeros((4, self.quadrature.size)),
         }
-        rate = self.output_values(self.nlp.pack(values), speed)["energy_rate"]
+        rate = self.output_values(self.nlp.pack(values), speed, c_P=0.0)["energy_rate"]
         values["slack"] = np.maximum(np.nan_to_num(rate, nan=0.0), 0.0) + self.units.energy
         return self.nlp.pack(values)
 
