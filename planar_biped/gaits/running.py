@@ -254,7 +254,7 @@ class RunningProblem(GaitProblem):
     # ---- initial points -------------------------------------------------------------
     def _with_slack(self, values: dict, speed: float) -> np.ndarray:
         """``values`` with slacks just above the integrands' mechanical parts (c_P = 0), as
-        walking.s (``WalkingProblem._with_slack``; with the electric power, running at
+        walking's (``WalkingProblem._with_slack``; with the electric power, running at
         2 m/s from the default guess takes 145 instead of 117 iterations, to an optimum
         1.5e-4 dearer)."""
         values = dict(values)
