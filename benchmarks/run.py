@@ -15,6 +15,9 @@ condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
   instance built beforehand);
 - ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, default starts, maneuvers) with 2
   jobs, a fresh process (skipped with --quick);
+- ``transition_*``: ``planar-biped transition`` at 2 m/s between the default walking and
+  running gaits, each direction in 1 and 2 steps, a fresh process each, and its cot (skipped
+  with --quick);
 - ``peak_memory``: the peak resident memory of one optimize process;
 - the baseline: the condensed walking NLP solved by SciPy's SLSQP with finite differences (as
   the paper's fmincon SQP would), time-limited.
@@ -28,6 +31,7 @@ script (never a test) judges performance.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import statistics
@@ -35,6 +39,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -220,6 +225,41 @@ def sweep_figures(results: dict) -> None:
           f"u_max); largest: {largest}")  # fmt: skip
 
 
+def transition_figures() -> None:
+    """``planar-biped transition`` at 2 m/s (walk -> run and run -> walk, in 1 and 2 steps) as
+    fresh processes, new and previous, between the default walking and running gaits."""
+    from planar_biped.gait import save_gait
+    from planar_biped.gaits.optimize import optimize_gait
+
+    folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
+    try:
+        files = {}
+        for gait in ("walking", "running"):
+            files[gait] = os.path.join(folder, f"{gait}.json")
+            save_gait(optimize_gait(gait, 2.0), files[gait])
+        for name, pair in (("walk_to_run", ("walking", "running")),
+                           ("run_to_walk", ("running", "walking"))):  # fmt: skip
+            for steps in (1, 2):
+                figures = {}
+                for kind, form in (("new", "kernel"), ("old", "condensed")):
+                    out = os.path.join(folder, f"{name}_{steps}_{kind}.json")
+                    command = [sys.executable, "-m", "planar_biped.cli", "transition",
+                               files[pair[0]], files[pair[1]], "--out", out, "--steps",
+                               str(steps)]  # fmt: skip
+                    env = dict(os.environ, PLANAR_BIPED_NLP=form)
+                    done, wall = _timed(
+                        lambda c=command, e=env: subprocess.run(c, capture_output=True, env=e)
+                    )
+                    cot = json.loads(Path(out).read_text())["metrics"]["cot"] if (
+                        done.returncode == 0) else float("nan")  # fmt: skip
+                    figures[kind] = (wall, cot)
+                (new, cot), (old, old_cot) = figures["new"], figures["old"]
+                report(f"transition_{name}_{steps}_step", new, old)
+                print(f"transition_{name}_{steps}_step_cot: {cot:.9f} | previous {old_cot:.9f}")
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _difference(new: dict, old: dict) -> float:
     """The largest relative difference of cot, step length and peak torque."""
     keys = ("cot", "step_length", "u_max")
@@ -253,6 +293,7 @@ def main(argv: list[str] | None = None) -> int:
     baseline(budget=3.0 if args.quick else 60.0)
     if not args.quick:
         sweep_figures(results)
+        transition_figures()
     print(f"benchmark_wall: {time.perf_counter() - start:.3g} s")
     met = [k for k in TARGETS if k in results and results[k] <= TARGETS[k]]
     missed = [k for k in TARGETS if k in results and k not in met]
