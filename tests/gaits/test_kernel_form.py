@@ -99,3 +99,23 @@ def test_the_objective_evaluates_only_the_kernels_it_uses() -> None:
     assert "stance_node" not in calls(options["grad_f"]) + calls(objective)
     assert "stance_impact" in calls(options["grad_f"])
     assert "stance_node_jac" in calls(options["jac_g"])
+
+
+def test_inlining_follows_kernel_calls_added_later() -> None:
+    """An expression inlined after more kernel calls were added uses their formulas too (the
+    expanded formulas are kept per call): x**2 + sin(x) at each of two nodes."""
+    from planar_biped.gaits.kernel_form import NodeKernel
+    from planar_biped.gaits.nlp import NLP
+
+    u, p = ca.SX.sym("u"), ca.SX.sym("p", 1)
+    kernel = NodeKernel.of("toy", u, p, ca.SX(0, 1), ca.vertcat(u**2, ca.sin(u)), [], [], [])
+    nlp = NLP()
+    x = nlp.variable("x", 2)
+    first = nlp.node(kernel, x[0], ca.DM([0.0]))
+    (once,) = nlp.inline([first[0] + first[1]])
+    second = nlp.node(kernel, x[1], ca.DM([0.0]))
+    (both,) = nlp.inline([first[0] + second[1]])
+    value = ca.Function("v", [nlp.x], [once, both])
+    assert [float(v) for v in value([0.3, 1.1])] == pytest.approx(
+        [0.3**2 + np.sin(0.3), 0.3**2 + np.sin(1.1)], rel=1e-14
+    )
