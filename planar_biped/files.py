@@ -46,6 +46,15 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return path
 
 
+def cache_dir() -> Path:
+    """The package's cache folder (compiled kernels, the URDFs embedded in gait files):
+    ``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
+    ``~/.cache/planar_biped``."""
+    if os.environ.get("PLANAR_BIPED_CACHE_DIR"):
+        return Path(os.environ["PLANAR_BIPED_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "planar_biped"
+
+
 def json_text(doc: dict) -> str:
     """``doc`` as JSON text, one top-level key per line, each value compact: written by the
     C encoder (an ``indent`` would use Python's own, 10x slower on a gait's samples)."""

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from planar_biped.errors import GaitFileError
-from planar_biped.files import atomic_write_text, json_text, provenance
+from planar_biped.files import atomic_write_text, cache_dir, json_text, provenance
 
 FORMAT = "planar_biped.gait"
 VERSION = 1
@@ -304,13 +304,6 @@ def urdf_matches(path: Path, sha256: str) -> bool:
     return hashlib.sha256(path.read_bytes()).hexdigest() == sha256
 
 
-def urdf_cache_dir() -> Path:
-    """Where embedded URDFs are written: $PLANAR_BIPED_CACHE, else ~/.cache/planar_biped."""
-    if os.environ.get("PLANAR_BIPED_CACHE"):
-        return Path(os.environ["PLANAR_BIPED_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "planar_biped"
-
-
 def _cached_urdf(text: str, name: str, sha256: str) -> Path:
     """The embedded URDF ``text`` as a file ``<cache>/urdf/<sha256>/<name>.urdf``.
 
@@ -320,7 +313,7 @@ def _cached_urdf(text: str, name: str, sha256: str) -> Path:
     if hashlib.sha256(text.encode("utf-8")).hexdigest() != sha256:
         raise GaitFileError("robot.urdf_text does not match robot.urdf_sha256 (file edited?)")
     safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "robot"
-    path = urdf_cache_dir() / "urdf" / sha256 / f"{safe}.urdf"
+    path = cache_dir() / "urdf" / sha256 / f"{safe}.urdf"
     if not path.is_file():
         try:
             atomic_write_text(path, text)

@@ -48,7 +48,7 @@ def check_gait_file_alone(path: Path, scratch: Path) -> list[str]:
 def moved(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """The optimal walking gait computed for robots/r.urdf, saved, its folder of robots gone,
     the file moved to another folder (and the URDF cache in tmp_path)."""
-    monkeypatch.setenv("PLANAR_BIPED_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
     robots = tmp_path / "robots"
     robots.mkdir()
     urdf = shutil.copy(HUMAN_URDF, robots / "r.urdf")

@@ -36,20 +36,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from planar_biped.files import cache_dir
 from planar_biped.gaits.kernel_form import NodeKernel
 
 # -O1 evaluates the Hessians 3.5x faster than -O0 but takes 16 s instead of 2 s to build
 CFLAGS = ("-shared", "-fPIC", "-O0")
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 _noticed: set[str] = set()
-
-
-def cache_dir() -> Path:
-    """Where compiled kernels are kept (created on first write)."""
-    if os.environ.get("PLANAR_BIPED_CACHE_DIR"):
-        return Path(os.environ["PLANAR_BIPED_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "planar_biped"
 
 
 def compiling_enabled() -> bool:
