@@ -31,6 +31,7 @@ import shlex
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
@@ -93,39 +94,49 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
-def _build_all(jobs: list[tuple[str, Path]]) -> list[OSError | None]:
-    """Compile each (code, library) at once, one compiler process each (the kernels build in
-    parallel), every library written atomically with its digest beside it; per job None or
-    the compiler's error."""
+def _cpus() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _compile(c_file: Path, so_file: Path) -> OSError | None:
+    """Build one shared library; None, or the compiler's error (or its absence)."""
+    try:
+        command = [*compiler(), str(c_file), "-o", str(so_file)]
+        done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    except OSError as exc:  # no such compiler
+        return OSError(str(exc))
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        return OSError(lines[-1] if lines else f"exit {done.returncode}")
+    return None
+
+
+def _build_all(jobs: list[tuple[NodeKernel, Path]]) -> list[OSError | None]:
+    """Compile each (kernel, library), one compiler process per CPU at a time, each started
+    as soon as its source is generated (``jobs`` largest first: on 2 CPUs walking's impact
+    kernel builds on one while the others build on the other); every library written
+    atomically with its digest beside it. Per job None or the compiler's error."""
     errors: list[OSError | None] = []
     with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(ThreadPoolExecutor(min(_cpus(), len(jobs))))
         started = []
-        for code, library in jobs:
+        for kernel, library in jobs:
             library.parent.mkdir(parents=True, exist_ok=True)
             folder = Path(stack.enter_context(
                 tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-")))  # fmt: skip
             c_file, so_file = folder / "kernel.c", folder / "kernel.so"
-            c_file.write_text(code)
-            try:
-                process = subprocess.Popen(
-                    [*compiler(), str(c_file), "-o", str(so_file)],
-                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                )  # fmt: skip
-            except OSError as exc:  # no such compiler
-                process = OSError(str(exc))
-            started.append((process, so_file, library))
-        for process, so_file, library in started:
-            if isinstance(process, OSError):
-                errors.append(process)
-                continue
-            _, stderr = process.communicate()
-            if process.returncode != 0:
-                lines = stderr.strip().splitlines()
-                errors.append(OSError(lines[-1] if lines else f"exit {process.returncode}"))
-                continue
-            os.replace(so_file, library)
-            _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
-            errors.append(None)
+            c_file.write_text(source(kernel))
+            started.append((pool.submit(_compile, c_file, so_file), so_file, library))
+        for build, so_file, library in started:
+            error = build.result()
+            if error is None:
+                os.replace(so_file, library)
+                _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
+            errors.append(error)
     return errors
 
 
@@ -174,8 +185,10 @@ def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
         return list(kernels)
     libraries = [library_path(k) for k in kernels]
     loaded = [_load(k, lib) for k, lib in zip(kernels, libraries, strict=True)]
-    missing = [i for i, got in enumerate(loaded) if got is None]
-    errors = _build_all([(source(kernels[i]), libraries[i]) for i in missing]) if missing else []
+    # the largest first: it compiles longest (the value's size stands for the source's)
+    missing = sorted((i for i, got in enumerate(loaded) if got is None),
+                     key=lambda i: -kernels[i].value.n_instructions())  # fmt: skip
+    errors = _build_all([(kernels[i], libraries[i]) for i in missing]) if missing else []
     for i, error in zip(missing, errors, strict=True):
         if error is not None:
             _notice(f"no working C compiler ({compiler()[0]}: {error}); using uncompiled kernels")
