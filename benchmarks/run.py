@@ -12,7 +12,7 @@ condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
 - ``process_first_run``: the same with an empty cache (the kernels are built into it);
 - ``walking_solve_cold`` / ``_warm``, ``running_solve_cold`` / ``_warm``: IPOPT at 2 m/s from
   the default guess, and from the 2.1 m/s solution with its multipliers (the NLP and its IPOPT
-  instance built beforehand);
+  instance built beforehand; median of 3, 1 with --quick);
 - ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, default starts, maneuvers) with 2
   jobs, a fresh process (skipped with --quick);
 - ``transition_*``: ``planar-biped transition`` at 2 m/s between the default walking and
@@ -114,19 +114,33 @@ def process_figures(results: dict, repeats: int) -> None:
     report("peak_memory", results["peak_memory"], max(peaks["old"]), "MiB")
 
 
-def solve_figures(results: dict, gaits: tuple[str, ...], previous: bool) -> None:
-    """Cold and warm IPOPT times at 2 m/s, new and (when asked) previous, interleaved."""
+def solve_figures(results: dict, gaits: tuple[str, ...], previous: bool, repeats: int) -> None:
+    """Cold and warm IPOPT times at 2 m/s (median of ``repeats``), new and (when asked)
+    previous, interleaved."""
     for gait in gaits:
         forms = ("kernel", "condensed") if previous else ("kernel",)
-        times: dict = {}
+        setups = {}
         for form in forms:
             problem = problem_for("human_five_link", gait, form=form)
             neighbour, _ = problem.solve(2.1, c_P=DEFAULT_C_P)  # builds the cold IPOPT too
             warm = {"guess": neighbour.x, "multipliers": neighbour.warm_start()}
             problem.solve(2.0, c_P=DEFAULT_C_P, **warm)  # builds the warm IPOPT
-            cold_run, t_cold = _timed(lambda p=problem: p.solve(2.0, c_P=DEFAULT_C_P))
-            warm_run, t_warm = _timed(lambda p=problem, w=warm: p.solve(2.0, c_P=DEFAULT_C_P, **w))
-            times[form] = (t_cold, t_warm, cold_run[0], warm_run[0])
+            setups[form] = (problem, warm)
+        walls: dict = {form: ([], []) for form in forms}
+        solutions: dict = {}  # form -> (cold, warm) solution of the last repeat
+        for _ in range(repeats):
+            for form, (problem, warm) in setups.items():
+                cold_run, t_cold = _timed(lambda p=problem: p.solve(2.0, c_P=DEFAULT_C_P))
+                warm_run, t_warm = _timed(
+                    lambda p=problem, w=warm: p.solve(2.0, c_P=DEFAULT_C_P, **w)
+                )
+                walls[form][0].append(t_cold)
+                walls[form][1].append(t_warm)
+                solutions[form] = (cold_run[0], warm_run[0])
+        times = {
+            form: (statistics.median(cold), statistics.median(warm), *solutions[form])
+            for form, (cold, warm) in walls.items()
+        }
         new = times["kernel"]
         old = times.get("condensed")
         results[f"{gait}_solve_cold"], results[f"{gait}_solve_warm"] = new[0], new[1]
@@ -288,8 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     results: dict = {}
     start = time.perf_counter()
     process_figures(results, repeats=1 if args.quick else 3)
-    solve_figures(results, ("walking",), previous=True)
-    solve_figures(results, ("running",), previous=not args.quick)
+    repeats = 1 if args.quick else 3
+    solve_figures(results, ("walking",), previous=True, repeats=repeats)
+    solve_figures(results, ("running",), previous=not args.quick, repeats=repeats)
     baseline(budget=3.0 if args.quick else 60.0)
     if not args.quick:
         sweep_figures(results)
