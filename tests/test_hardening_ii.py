@@ -28,8 +28,10 @@ from support.gaits import optimal_gait
 from support.states import HUMAN_URDF
 
 from planar_biped.cli import main
+from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.errors import BadInput, OptimizationFailed, RobotModelError
 from planar_biped.gait import save_gait
+from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.optimize import optimize_gait, problem_for
 from planar_biped.gaits.stance import limit_checks, stance_in_time
 from planar_biped.model.robot import Robot
@@ -328,6 +330,29 @@ def test_an_effort_limit_that_binds_gives_a_walk_within_it() -> None:
     assert free.metrics["u_max"] > 50.0
     assert gait.metrics["u_max"] <= 50.0 * (1 + 1e-6)
     assert gait.metrics["cot"] > free.metrics["cot"]
+
+
+def test_an_unconverged_solve_is_not_corrected_for_its_efforts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Effort 50 N m at 1.2 m/s, stopped after 10 iterations: the point's torques are far
+    beyond 50 N m but it is no optimum to correct. On main the effort correction solved the
+    limited NLP again from it 3 times, each with the same iteration budget (a random start
+    of a sweep: 1000 instead of 250 iterations); now the one solve is the answer."""
+    path = _urdf(tmp_path, "effort50", HUMAN.replace('effort="1000"', 'effort="50"'))
+    problem = problem_for(str(path), "walking")
+    budgets: list[int | None] = []
+    solve = NLP.solve
+
+    def recording(self, guess, params, multipliers=None, max_iterations=None):
+        budgets.append(max_iterations)
+        return solve(self, guess, params, multipliers, max_iterations)
+
+    monkeypatch.setattr(NLP, "solve", recording)
+    gait = problem.optimize(1.2, c_P=DEFAULT_C_P, max_iterations=10)
+    assert not gait.converged
+    assert gait.metrics["u_max"] > 50.0  # beyond the limit: a correction would have run
+    assert budgets == [10]
 
 
 def test_the_dense_check_finds_a_joint_beyond_its_limits(tmp_path: Path) -> None:

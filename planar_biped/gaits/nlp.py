@@ -20,7 +20,12 @@ from planar_biped.gaits.kernel_form import KernelCall, NodeKernel, groups, kerne
 
 # CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
 INTERRUPTED = "NonIpopt_Exception_Thrown"
-COLD = {"ipopt.mu_strategy": "adaptive"}
+# a start from a guess: the adaptive barrier without its switch to monotone mode (the line
+# search's filter still globalizes the steps). From the default guesses at 1.5-2.5 m/s
+# (Froude-scaled) the switch cost convergence at 2 of 11 speeds in running for the human
+# and RABBIT (1000 iterations each); without it all 66 solves of the three shipped robots
+# converge, in 4490 instead of 7034 iterations, to the same optima; random starts: even
+COLD = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
 WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
     "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-4,

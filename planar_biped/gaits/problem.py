@@ -313,9 +313,10 @@ class GaitProblem:
     ) -> Gait:
         """Solve and sample: the gait with its metrics and honest ``converged`` flag.
 
-        The effort limits hold at the quadrature nodes; when the dense samples find a torque
-        beyond one between the nodes, the nodes' bound is tightened by that overshoot and the
-        limited NLP solved again from the point (at most :data:`EFFORT_RETRIES` times).
+        The effort limits hold at the quadrature nodes; when the dense samples of a converged
+        solution find a torque beyond one between the nodes, the nodes' bound is tightened by
+        that overshoot and the limited NLP solved again from the point (at most
+        :data:`EFFORT_RETRIES` times).
         ``max_iterations`` bounds every IPOPT run of it (default 1000).
         """
         options = {"speed": speed, "c_P": c_P, "mu": mu, "urdf_given": urdf_given}
@@ -326,6 +327,8 @@ class GaitProblem:
         gait = self.sample(orbit, solution, **options)
         share = 1.0
         for _ in range(EFFORT_RETRIES):
+            if not solution.converged:  # no optimum to correct (a random start unconverged
+                break  # after its 250 iterations was given 250 more here)
             overshoot = self._effort_overshoot(gait)
             if overshoot <= 1.0 + LIMIT_TOLERANCE:
                 break
