@@ -344,9 +344,9 @@ def test_an_unconverged_solve_is_not_corrected_for_its_efforts(
     budgets: list[int | None] = []
     solve = NLP.solve
 
-    def recording(self, guess, params, multipliers=None, max_iterations=None):
+    def recording(self, guess, params, multipliers=None, max_iterations=None, guessed=False):
         budgets.append(max_iterations)
-        return solve(self, guess, params, multipliers, max_iterations)
+        return solve(self, guess, params, multipliers, max_iterations, guessed)
 
     monkeypatch.setattr(NLP, "solve", recording)
     gait = problem.optimize(1.2, c_P=DEFAULT_C_P, max_iterations=10)

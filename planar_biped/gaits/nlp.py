@@ -20,12 +20,16 @@ from planar_biped.gaits.kernel_form import KernelCall, NodeKernel, groups, kerne
 
 # CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
 INTERRUPTED = "NonIpopt_Exception_Thrown"
-# a start from a guess: the adaptive barrier without its switch to monotone mode (the line
-# search's filter still globalizes the steps). From the default guesses at 1.5-2.5 m/s
-# (Froude-scaled) the switch cost convergence at 2 of 11 speeds in running for the human
-# and RABBIT (1000 iterations each); without it all 66 solves of the three shipped robots
-# converge, in 4490 instead of 7034 iterations, to the same optima; random starts: even
-COLD = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
+# a start from a constructed guess (the default or a random one): the adaptive barrier without
+# its switch to monotone mode (the line search's filter still globalizes the steps). From the
+# default guesses at 1.5-2.5 m/s (Froude-scaled) the switch cost convergence at 2 of 11 speeds
+# in running for the human and RABBIT (1000 iterations each); without it all 66 solves of the
+# three shipped robots converge, in 4490 instead of 7034 iterations, to the same optima;
+# random starts: even. From a solution's point without its multipliers (COLD) the switch
+# stays: there it keeps IPOPT at that optimum (without it running at 1.5 m/s left it for one
+# 1.6 % dearer).
+GUESS = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
+COLD = {"ipopt.mu_strategy": "adaptive"}
 WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
     "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-4,
@@ -338,7 +342,7 @@ class NLP:
     def _solver_for(self, kind: str, max_iterations: int | None) -> ca.Function:
         key = (kind, max_iterations)
         if key not in self._solvers:
-            mode = dict(COLD if kind == "cold" else WARM)
+            mode = dict({"guess": GUESS, "cold": COLD, "warm": WARM}[kind])
             if max_iterations is not None:
                 mode["ipopt.max_iter"] = int(max_iterations)
             self._solvers[key] = self._ipopt(mode)
@@ -350,11 +354,13 @@ class NLP:
         params: dict[str, float],
         multipliers: dict | None = None,
         max_iterations: int | None = None,
+        guessed: bool = False,
     ) -> Solution:
         """Run IPOPT from ``guess``; with ``multipliers`` ({"lam_x", "lam_g"} of a neighbouring
         solution) a warm start: small initial barrier, the multipliers kept (2-3x fewer
         iterations along a speed continuation). ``max_iterations``: IPOPT's iteration
-        limit for this solve (default 1000)."""
+        limit for this solve (default 1000). ``guessed``: ``guess`` is a constructed start,
+        not a solution's point (IPOPT's :data:`GUESS` options instead of :data:`COLD`)."""
         if not hasattr(self, "_solvers"):
             self.build()
         p = np.array([params[n] for n in self._param_names], dtype=float)
@@ -364,7 +370,8 @@ class NLP:
         n_x, n_g = len(x0), len(self._g_lo)
         warm = bool(multipliers) and len(multipliers["lam_x"]) == n_x
         warm = warm and len(multipliers["lam_g"]) == n_g
-        solver = self._solver_for("warm" if warm else "cold", max_iterations)
+        kind = "warm" if warm else "guess" if guessed else "cold"
+        solver = self._solver_for(kind, max_iterations)
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()

@@ -184,7 +184,8 @@ def _multi_start(
     for k in range(1, starts):
         rng = np.random.default_rng([seed, k])
         guess = problem.random_guess(speed, rng)
-        tried.append(solve(speed, guess=guess, max_iterations=RANDOM_START_ITERATIONS))
+        limit = RANDOM_START_ITERATIONS
+        tried.append(solve(speed, guess=guess, guessed=True, max_iterations=limit))
     best = first
     for gait in tried[1:]:
         best = _better(best, gait)

@@ -277,17 +277,23 @@ class GaitProblem:
         multipliers: dict | None = None,
         effort_share: float | None = None,
         max_iterations: int | None = None,
+        guessed: bool | None = None,
     ) -> tuple[Solution, Any]:
         """Run IPOPT at one speed [m/s]; returns the raw solution and its orbit parameters.
 
         The URDF's limits are set aside first and imposed when the relaxed optimum breaks one;
         ``effort_share`` imposes them at once, the nodes' effort bounds scaled by it.
         ``max_iterations`` bounds each IPOPT run (relaxed and limited; default 1000).
+        ``guessed``: ``guess`` is a constructed start (default: when no ``guess`` is given,
+        :meth:`guess` is); the limited NLP's solve from the relaxed optimum continues that
+        start (:meth:`NLP.solve`).
         """
+        guessed = guess is None if guessed is None else guessed
         x0 = self.guess(speed) if guess is None else guess
+        run = {"max_iterations": max_iterations, "guessed": guessed}
         params = {"speed": speed, "c_P": c_P, "mu": mu}
         if effort_share is None:
-            solution = self.nlp.solve(x0, params, multipliers, max_iterations)
+            solution = self.nlp.solve(x0, params, multipliers, **run)
             margin = float(self.limit_margin(solution.x, [speed, c_P, mu]))
             # the relaxed optimum breaks a URDF limit (a failed relaxed solve has no optimum
             # to correct: it is the answer, not a start for 1000 more iterations)
@@ -295,7 +301,7 @@ class GaitProblem:
                 effort_share, x0 = 1.0, solution.x
         if effort_share is not None:
             params["effort_share"] = effort_share
-            solution = self.limited_nlp().solve(x0, params, multipliers, max_iterations)
+            solution = self.limited_nlp().solve(x0, params, multipliers, **run)
         out = self.output_values(solution.x, speed, c_P, mu)
         fields = dataclasses.fields(self.orbit_type)
         return solution, self.orbit_type(**{f.name: out[f.name] for f in fields})
@@ -310,6 +316,7 @@ class GaitProblem:
         multipliers: dict | None = None,
         urdf_given: str | None = None,
         max_iterations: int | None = None,
+        guessed: bool | None = None,
     ) -> Gait:
         """Solve and sample: the gait with its metrics and honest ``converged`` flag.
 
@@ -317,13 +324,13 @@ class GaitProblem:
         solution find a torque beyond one between the nodes, the nodes' bound is tightened by
         that overshoot and the limited NLP solved again from the point (at most
         :data:`EFFORT_RETRIES` times).
-        ``max_iterations`` bounds every IPOPT run of it (default 1000).
+        ``max_iterations`` bounds every IPOPT run of it (default 1000); ``guessed`` as for
+        :meth:`solve`.
         """
         options = {"speed": speed, "c_P": c_P, "mu": mu, "urdf_given": urdf_given}
         limit = {"max_iterations": max_iterations}
-        solution, orbit = self.solve(
-            speed, c_P=c_P, mu=mu, guess=guess, multipliers=multipliers, **limit
-        )
+        first = {"guess": guess, "multipliers": multipliers, "guessed": guessed}
+        solution, orbit = self.solve(speed, c_P=c_P, mu=mu, **first, **limit)
         gait = self.sample(orbit, solution, **options)
         share = 1.0
         for _ in range(EFFORT_RETRIES):

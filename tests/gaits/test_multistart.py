@@ -6,11 +6,12 @@ cheaper gait (checked at two speeds, walking and running).
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from planar_biped.defaults import RANDOM_START_ITERATIONS, SWEEP_STARTS
+from planar_biped.defaults import DEFAULT_C_P, RANDOM_START_ITERATIONS, SWEEP_STARTS
 from planar_biped.errors import BadInput
-from planar_biped.gaits.optimize import BEST_WITHIN, optimize_gait
+from planar_biped.gaits.optimize import BEST_WITHIN, optimize_gait, problem_for
 
 
 def test_multi_start_is_recorded_and_reproducible() -> None:
@@ -40,26 +41,31 @@ def test_twice_the_default_starts_find_no_cheaper_gait(gait: str, speed: float) 
 
 def test_random_starts_get_a_bounded_number_of_iterations(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every IPOPT run of a random start is capped at RANDOM_START_ITERATIONS (a start far from
-    any gait used to run 1000 iterations); the warm or default start is not."""
+    any gait used to run 1000 iterations); the warm or default start is not. Both are
+    constructed guesses (IPOPT's GUESS options)."""
     from planar_biped.gaits.nlp import NLP
 
-    limits: list[int | None] = []
+    runs: list[tuple[int | None, bool]] = []
     solve = NLP.solve
 
-    def recording(self, guess, params, multipliers=None, max_iterations=None):
-        limits.append(max_iterations)
-        return solve(self, guess, params, multipliers, max_iterations)
+    def recording(self, guess, params, multipliers=None, max_iterations=None, guessed=False):
+        runs.append((max_iterations, guessed))
+        return solve(self, guess, params, multipliers, max_iterations, guessed)
 
     monkeypatch.setattr(NLP, "solve", recording)
     gait = optimize_gait("walking", 1.9, starts=3)
     assert gait.solver["multi_start"]["random_start_iterations"] == RANDOM_START_ITERATIONS
-    assert limits[0] is None  # the default start
-    assert limits[1:] and all(limit == RANDOM_START_ITERATIONS for limit in limits[1:])
+    assert runs[0] == (None, True)  # the default start
+    assert runs[1:] and all(run == (RANDOM_START_ITERATIONS, True) for run in runs[1:])
 
 
 def test_a_start_through_nan_leaves_no_casadi_warning(capfd: pytest.CaptureFixture[str]) -> None:
-    """Walking at 1.9 m/s: a random start meets a NaN in the constraint Jacobian (IPOPT's status
-    says so); CasADi's own warning is not printed to the user."""
-    gait = optimize_gait("walking", 1.9, starts=3)
-    assert gait.solver["multi_start"]["starts_converged"] < 3  # the start that met the NaN
+    """Walking at 1.9 m/s from the sweep's second random start, solved as a solution's point
+    (IPOPT's COLD options; the sweep's own start takes GUESS and converges): IPOPT meets a NaN
+    in the constraint Jacobian and its status says so; CasADi's own warning is not printed."""
+    problem = problem_for("human_five_link", "walking")
+    guess = problem.random_guess(1.9, np.random.default_rng([0, 2]))
+    limit = RANDOM_START_ITERATIONS
+    solution, _ = problem.solve(1.9, c_P=DEFAULT_C_P, guess=guess, max_iterations=limit)
+    assert solution.status == "Invalid_Number_Detected"
     assert "WARNING" not in capfd.readouterr().err
