@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster")
-    _starts_option(p, 1)
+    _starts_option(p, SWEEP_STARTS)
     p.set_defaults(run=study_commands.fidelity)
 
     p = add(

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from planar_biped.defaults import DEFAULT_C_P, DEFAULT_MU, DEFAULT_SETTINGS
+from planar_biped.defaults import DEFAULT_C_P, DEFAULT_MU, DEFAULT_SETTINGS, SWEEP_STARTS
 from planar_biped.files import atomic_write_text
 from planar_biped.model.anthropometry import DE_LEVA_SEGMENTS, five_link_urdf
 from planar_biped.paper import PAPER_TRANSITION_SPEED
@@ -69,7 +69,7 @@ def run_fidelity(
     c_P: float = DEFAULT_C_P,
     jobs: int = 1,
     scheduler: str | None = None,
-    starts: int = 1,
+    starts: int = SWEEP_STARTS,
     variants: tuple[Variant, ...] = VARIANTS,
     progress: Callable[[str], None] | None = None,
 ) -> list[dict]:
