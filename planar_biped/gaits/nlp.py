@@ -23,11 +23,11 @@ INTERRUPTED = "NonIpopt_Exception_Thrown"
 # a start from a constructed guess (the default or a random one): the adaptive barrier without
 # its switch to monotone mode (the line search's filter still globalizes the steps). From the
 # default guesses at 1.5-2.5 m/s (Froude-scaled) the switch cost convergence at 2 of 11 speeds
-# in running for the human and RABBIT (1000 iterations each); without it all 66 solves of the
-# three shipped robots converge, in 4490 instead of 7034 iterations, to the same optima;
-# random starts: even. From a solution's point without its multipliers (COLD) the switch
-# stays: there it keeps IPOPT at that optimum (without it running at 1.5 m/s left it for one
-# 1.6 % dearer).
+# in running for the human and RABBIT and at 1 for Talos (1000 iterations each); without it
+# all 66 solves of the three shipped robots converge, in 4157 instead of 7034 iterations (the
+# switch's failures counted at 400), to the same optima; 33 random starts: even. From a
+# solution's point without its multipliers (COLD) the switch stays: there it keeps IPOPT at
+# that optimum (without it running at 1.5 m/s left it for one 1.6 % dearer).
 GUESS = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
 COLD = {"ipopt.mu_strategy": "adaptive"}
 WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
