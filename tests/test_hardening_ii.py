@@ -8,6 +8,7 @@ URDFs as other tools write them. The URDFs are the shipped human edited as named
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import http.server
 import json
@@ -117,6 +118,21 @@ def test_stance_integration_with_a_vanishing_theta_dot_ends_in_seconds() -> None
     except OptimizationFailed as exc:
         assert "theta" in str(exc)
     assert time.perf_counter() - start < 10.0
+
+
+def test_a_running_point_whose_stance_stalls_is_sampled_as_a_failed_gait() -> None:
+    """The 2 m/s run with 30 % of its post-touchdown momentum: the stance stops before theta-
+    with no momentum left. On main the touchdown's delta = L+ / L- divided by that zero
+    (a random start of transition-vs-cp at c_P 3.7e-3 ended there, and the sweep lost the
+    point to an internal ZeroDivisionError although its other starts converged); now a gait
+    that is not converged, with its reason and delta NaN."""
+    problem = problem_for("human_five_link", "running")
+    solution, orbit = problem.solve(2.0, c_P=DEFAULT_C_P)
+    stalled = dataclasses.replace(orbit, L_plus=0.3 * orbit.L_plus)
+    gait = problem.sample(stalled, solution, speed=2.0, c_P=DEFAULT_C_P, mu=0.8)
+    assert not gait.converged
+    assert "theta_dot vanishes" in gait.solver["reasons"][0]
+    assert math.isnan(gait.metrics["delta"])
 
 
 def test_an_internal_error_at_one_sweep_point_is_that_point_failing(

@@ -7,6 +7,8 @@ only when the solver converged *and* the dense check passes.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planar_biped.gait import Gait, Trajectory
@@ -115,11 +117,18 @@ def assemble(
 
 
 def impact_metrics(robot: Robot, q, v, hits, weight_length: float, L_minus: float) -> dict:
-    """w_imp = (E_kin- - E_kin+) / (m g l_step) and delta = L+ / L- of a touchdown (Table 1)."""
+    """w_imp = (E_kin- - E_kin+) / (m g l_step) and delta = L+ / L- of a touchdown (Table 1);
+    NaN where the point is degenerate (no step, or no momentum before it: a stance whose
+    theta_dot vanished), which the point's dense check reports."""
     e_minus = robot.kinetic_energy(q, v)
     e_plus = robot.kinetic_energy(q, hits.v_plus)
     L_plus = robot.angular_momentum(q, hits.v_plus, robot.foot_position(q, 1))
-    return {"w_imp": (e_minus - e_plus) / weight_length, "delta": L_plus / L_minus}
+    return {"w_imp": _ratio(e_minus - e_plus, weight_length), "delta": _ratio(L_plus, L_minus)}
+
+
+def _ratio(a: float, b: float) -> float:
+    """a / b, NaN for b = 0."""
+    return float(a) / float(b) if b != 0 else math.nan
 
 
 def torques(robot: Robot, u: np.ndarray) -> dict:
