@@ -122,17 +122,11 @@ def solve_figures(results: dict, gaits: tuple[str, ...], previous: bool, repeats
         setups = {}
         for form in forms:
             problem = problem_for("human_five_link", gait, form=form)
-            # the 2.1 m/s neighbour by continuation from 2.0 m/s, as a sweep reaches it: a
-            # cold solve at 2.1 m/s can end elsewhere on another CPU (running on an AMD EPYC
-            # took 1000 iterations there); this builds both IPOPT instances
-            start, _ = problem.solve(2.0, c_P=DEFAULT_C_P)
-            neighbour, _ = problem.solve(
-                2.1, c_P=DEFAULT_C_P, guess=start.x, multipliers=start.warm_start()
-            )
-            if not (start.converged and neighbour.converged):
-                statuses = f"{start.status}, {neighbour.status}"
-                print(f"{gait}_warm_start: 2.0 or 2.1 m/s unconverged ({statuses}): no warm figure")
+            neighbour, _ = problem.solve(2.1, c_P=DEFAULT_C_P)  # builds the cold IPOPT too
+            if not neighbour.converged:  # then no neighbour to warm-start from: say so
+                print(f"{gait}_warm_start: 2.1 m/s {neighbour.status}: no warm figure")
             warm = {"guess": neighbour.x, "multipliers": neighbour.warm_start()}
+            problem.solve(2.0, c_P=DEFAULT_C_P, **warm)  # builds the warm IPOPT
             setups[form] = (problem, warm)
         walls: dict = {form: ([], []) for form in forms}
         solutions: dict = {}  # form -> (cold, warm) solution of the last repeat
