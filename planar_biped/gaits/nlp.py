@@ -23,7 +23,7 @@ INTERRUPTED = "NonIpopt_Exception_Thrown"
 # a start from a constructed guess (the default or a random one): the adaptive barrier without
 # its switch to monotone mode (the line search's filter still globalizes the steps). From the
 # default guesses at 1.5-2.5 m/s (Froude-scaled) the switch cost convergence at 2 of 11 speeds
-# in running for the human and RABBIT and at 1 for Talos (1000 iterations each); without it
+# in running for the human and RABBIT (1000 iterations each) and at 1 for Talos; without it
 # all 66 solves of the three shipped robots converge, in 4157 instead of 7034 iterations (the
 # switch's failures counted at 400), to the same optima; 33 random starts: even. From a
 # solution's point without its multipliers (COLD) the switch stays: there it keeps IPOPT at
