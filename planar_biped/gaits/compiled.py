@@ -1,15 +1,16 @@
 """Compiled kernels, cached per user: C generated once, built by the system compiler, loaded.
 
 :func:`load_kernel` turns a :class:`~planar_biped.gaits.kernel_form.NodeKernel` (the stance
-zero dynamics at one node) into the same kernel evaluated by a shared library: CasADi
-generates C for its value, Jacobian and Hessian (about 1.5 MB; one function each, called per
-node), ``$CC`` (default ``gcc``) builds it in about 2 s (:func:`load_kernels`: a problem's
-kernels in parallel), and the library is kept in the user's cache directory
-(``$PLANAR_BIPED_CACHE_DIR``, else ``$XDG_CACHE_HOME/planar_biped``, else
-``~/.cache/planar_biped``) under the sha256 of the package and CasADi versions, the compiler
-flags and the kernel's value function itself (serialized; it determines the derivatives and
-their source). It holds every number of the robot (URDF masses, lengths, leg mapping), so
-another robot or mapping gets another library and an edited URDF a new one.
+zero dynamics at one node) into the same kernel evaluated by a shared library:
+:mod:`~planar_biped.gaits.c_source` writes C for its value, Jacobian and Hessian (about
+0.9 MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0 in
+about 2 s (:func:`load_kernels`: a problem's kernels in parallel), and the library is kept in
+the user's cache directory (``$PLANAR_BIPED_CACHE_DIR``, else
+``$XDG_CACHE_HOME/planar_biped``, else ``~/.cache/planar_biped``) under the sha256 of the
+package and CasADi versions, the compiler flags, the generator's version and the kernel's
+value function itself (serialized; it determines the derivatives and their source). It holds
+every number of the robot (URDF masses, lengths, leg mapping), so another robot or mapping
+gets another library and an edited URDF a new one.
 
 - Written atomically (a temporary file in the cache folder, then ``os.replace``), so parallel
   sweep workers never see a half-written library; they may both build it, harmlessly.
@@ -38,9 +39,11 @@ import casadi as ca
 import numpy as np
 
 from planar_biped.files import cache_dir
+from planar_biped.gaits import c_source
 from planar_biped.gaits.kernel_form import NodeKernel
 
-# -O1 evaluates the Hessians 3.5x faster than -O0 but takes 16 s instead of 2 s to build
+# -O1 would evaluate CasADi's generated Hessians 3.5x faster than -O0, but takes 16 s instead of
+# 2 s to build them; c_source's code at -O0 is about as fast, and builds in 1.5 s
 CFLAGS = ("-shared", "-fPIC", "-O0")
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 _noticed: set[str] = set()
@@ -56,17 +59,22 @@ def compiler() -> list[str]:
 
 
 def source(kernel: NodeKernel) -> str:
-    """The C source of the kernel's value, Jacobian and Hessian functions."""
-    generator = ca.CodeGenerator(f"{kernel.name}.c", {"with_header": False})
-    for function in kernel.functions:
-        generator.add(function)
-    return generator.dump()
+    """The C source of the kernel's value, Jacobian and Hessian functions
+    (:mod:`planar_biped.gaits.c_source`; CasADi's generator for an operation it lacks)."""
+    try:
+        return c_source.source(kernel.functions)
+    except c_source.UnsupportedOperation:
+        generator = ca.CodeGenerator(f"{kernel.name}.c", {"with_header": False})
+        for function in kernel.functions:
+            generator.add(function)
+        return generator.dump()
 
 
 def library_path(kernel: NodeKernel) -> Path:
     """The cached library of a kernel (see the module docstring for the key): its value
     function, serialized, determines its derivatives and their generated source."""
-    parts = [_package_version(), ca.__version__, repr(CFLAGS), kernel.value.serialize()]
+    parts = [_package_version(), ca.__version__, repr(CFLAGS), c_source.VERSION,
+             kernel.value.serialize()]  # fmt: skip
     key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
     return cache_dir() / f"{kernel.name}-{key[:32]}.so"
 
