@@ -81,20 +81,22 @@ class UnsupportedOperation(ValueError):
 def _program(f: ca.Function) -> list[tuple]:
     """The function's instructions on values (SSA): ("in", v, (arg, nz)), ("const", v, c),
     (op, v, operands) and ("out", (res, nz), v), v numbering the values in order."""
+    op_of, inputs, outputs = f.instruction_id, f.instruction_input, f.instruction_output
     program, value_of, n = [], {}, 0  # value_of: work-vector slot -> value in it
+    append = program.append
     for k in range(f.n_instructions()):
-        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
-        if op == ca.OP_OUTPUT:
-            program.append(("out", (o[0], o[1]), value_of[i[0]]))
-            continue
-        if op == ca.OP_INPUT:
-            program.append(("in", n, (i[0], i[1])))
-        elif op == ca.OP_CONST:
-            program.append(("const", n, f.instruction_constant(k)))
-        elif op in BINARY:
-            program.append((op, n, (value_of[i[0]], value_of[i[1]])))
+        op, i, o = op_of(k), inputs(k), outputs(k)
+        if op in BINARY:
+            append((op, n, (value_of[i[0]], value_of[i[1]])))
         elif op in UNARY:
-            program.append((op, n, (value_of[i[0]],)))
+            append((op, n, (value_of[i[0]],)))
+        elif op == ca.OP_OUTPUT:
+            append(("out", (o[0], o[1]), value_of[i[0]]))
+            continue
+        elif op == ca.OP_INPUT:
+            append(("in", n, (i[0], i[1])))
+        elif op == ca.OP_CONST:
+            append(("const", n, f.instruction_constant(k)))
         else:
             raise UnsupportedOperation(f"{f.name()}: CasADi operation {op}")
         value_of[o[0]] = n
