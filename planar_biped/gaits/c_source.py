@@ -115,35 +115,35 @@ def _constant(c: float) -> str:
 def _body(program: list[tuple]) -> list[str]:
     """The C statements: a local per value used more than once (or an input), the others
     written inside their user's expression, nested at most :data:`MAX_DEPTH` deep."""
-    uses: dict[int, int] = {}
+    n = sum(1 for kind, _, _ in program if kind != "out")
+    uses = [0] * n
     for kind, _, args in program:
         if kind == "out":
-            uses[args] = uses.get(args, 0) + 1
+            uses[args] += 1
         elif kind not in ("in", "const"):
             for a in args:
-                uses[a] = uses.get(a, 0) + 2 if kind in REPEATED else uses.get(a, 0) + 1
-    inline: dict[int, tuple[str, int]] = {}  # value -> (C expression, depth)
-
-    def ref(v: int) -> str:
-        return inline[v][0] if v in inline else f"a{v}"
-
+                uses[a] += 2 if kind in REPEATED else 1
+    templates = {op: f"({t})" for op, t in (BINARY | UNARY).items()}
+    text = [""] * n  # per value: its C expression, or the name of its local
+    depth = [0] * n  # per value: the operations nested in its text
     lines = []
     for kind, v, args in program:
         if kind == "out":
             res, nz = v
-            lines.append(f"  if (res[{res}]) res[{res}][{nz}] = {ref(args)};")
+            lines.append(f"  if (res[{res}]) res[{res}][{nz}] = {text[args]};")
         elif kind == "in":
             arg, nz = args
+            text[v] = f"a{v}"
             lines.append(f"  const casadi_real a{v} = arg[{arg}] ? arg[{arg}][{nz}] : 0;")
         elif kind == "const":
-            inline[v] = (_constant(args), 0)
+            text[v] = _constant(args)
         else:
-            template = BINARY.get(kind) or UNARY[kind]
-            expression = "(" + template.format(*[ref(a) for a in args]) + ")"
-            depth = 1 + max(inline[a][1] if a in inline else 0 for a in args)
-            if uses.get(v, 0) == 1 and depth < MAX_DEPTH:
-                inline[v] = (expression, depth)
+            expression = templates[kind].format(*[text[a] for a in args])
+            d = 1 + max([depth[a] for a in args])
+            if uses[v] == 1 and d < MAX_DEPTH:
+                text[v], depth[v] = expression, d
             else:
+                text[v] = f"a{v}"
                 lines.append(f"  const casadi_real a{v} = {expression};")
     return lines
 

@@ -58,15 +58,14 @@ def compiler() -> list[str]:
     return [*shlex.split(os.environ.get("CC") or "gcc"), *CFLAGS]
 
 
-def source(kernel: NodeKernel) -> str:
-    """The C source of the kernel's value, Jacobian and Hessian functions
-    (:mod:`planar_biped.gaits.c_source`; CasADi's generator for an operation it lacks)."""
+def source(function: ca.Function) -> str:
+    """The C source of one of a kernel's functions (:mod:`planar_biped.gaits.c_source`;
+    CasADi's generator for an operation it lacks)."""
     try:
-        return c_source.source(kernel.functions)
+        return c_source.source([function])
     except c_source.UnsupportedOperation:
-        generator = ca.CodeGenerator(f"{kernel.name}.c", {"with_header": False})
-        for function in kernel.functions:
-            generator.add(function)
+        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+        generator.add(function)
         return generator.dump()
 
 
@@ -110,10 +109,9 @@ def _cpus() -> int:
         return os.cpu_count() or 1
 
 
-def _compile(c_file: Path, so_file: Path) -> OSError | None:
-    """Build one shared library; None, or the compiler's error (or its absence)."""
+def _run(command: list[str]) -> OSError | None:
+    """Run the compiler; None, or its error (or its absence)."""
     try:
-        command = [*compiler(), str(c_file), "-o", str(so_file)]
         done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     except OSError as exc:  # no such compiler
         return OSError(str(exc))
@@ -124,23 +122,33 @@ def _compile(c_file: Path, so_file: Path) -> OSError | None:
 
 
 def _build_all(jobs: list[tuple[NodeKernel, Path]]) -> list[OSError | None]:
-    """Compile each (kernel, library), one compiler process per CPU at a time, each started
-    as soon as its source is generated (``jobs`` largest first: on 2 CPUs walking's impact
-    kernel builds on one while the others build on the other); every library written
-    atomically with its digest beside it. Per job None or the compiler's error."""
-    errors: list[OSError | None] = []
+    """Build each (kernel, library): every function of every kernel compiled to an object
+    of its own, one compiler process per CPU at a time, the largest first, each started as
+    soon as its source is written (on 2 CPUs walking's impact Hessian, the largest, builds
+    on one while the rest build on the other); then each kernel's objects linked and the
+    library written atomically with its digest beside it. Per job None or the compiler's
+    error."""
+    functions = sorted(((j, f) for j, (kernel, _) in enumerate(jobs) for f in kernel.functions),
+                       key=lambda jf: -jf[1].n_instructions())  # fmt: skip
     with contextlib.ExitStack() as stack:
-        pool = stack.enter_context(ThreadPoolExecutor(min(_cpus(), len(jobs))))
-        started = []
-        for kernel, library in jobs:
+        pool = stack.enter_context(ThreadPoolExecutor(min(_cpus(), len(functions))))
+        folders = []
+        for _, library in jobs:
             library.parent.mkdir(parents=True, exist_ok=True)
-            folder = Path(stack.enter_context(
-                tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-")))  # fmt: skip
-            c_file, so_file = folder / "kernel.c", folder / "kernel.so"
-            c_file.write_text(source(kernel))
-            started.append((pool.submit(_compile, c_file, so_file), so_file, library))
-        for build, so_file, library in started:
-            error = build.result()
+            folders.append(Path(stack.enter_context(
+                tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-"))))  # fmt: skip
+        objects: list[list] = [[] for _ in jobs]
+        for j, function in functions:
+            c_file = folders[j] / f"{function.name()}.c"
+            c_file.write_text(source(function))
+            command = [*compiler(), "-c", str(c_file), "-o", str(c_file.with_suffix(".o"))]
+            objects[j].append((pool.submit(_run, command), c_file.with_suffix(".o")))
+        errors = []
+        for (_, library), folder, built in zip(jobs, folders, objects, strict=True):
+            error = next((e for e in (b.result() for b, _ in built) if e is not None), None)
+            so_file = folder / "kernel.so"
+            if error is None:
+                error = _run([*compiler(), *(str(o) for _, o in built), "-o", str(so_file)])
             if error is None:
                 os.replace(so_file, library)
                 _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
@@ -193,9 +201,7 @@ def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
         return list(kernels)
     libraries = [library_path(k) for k in kernels]
     loaded = [_load(k, lib) for k, lib in zip(kernels, libraries, strict=True)]
-    # the largest first: it compiles longest (the value's size stands for the source's)
-    missing = sorted((i for i, got in enumerate(loaded) if got is None),
-                     key=lambda i: -kernels[i].value.n_instructions())  # fmt: skip
+    missing = [i for i, got in enumerate(loaded) if got is None]
     errors = _build_all([(kernels[i], libraries[i]) for i in missing]) if missing else []
     for i, error in zip(missing, errors, strict=True):
         if error is not None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import shutil
 import subprocess
 from pathlib import Path
-from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -110,8 +109,7 @@ def test_an_operation_it_lacks_falls_back_to_casadis_generator() -> None:
     with pytest.raises(c_source.UnsupportedOperation, match="lacks"):
         c_source.source([f])
 
-    kernel = SimpleNamespace(name="lacks", functions=[f])  # what compiled.source reads
-    assert "casadi_f0" in compiled.source(kernel)  # CasADi's code
+    assert "casadi_f0" in compiled.source(f)  # CasADi's code
 
 
 def test_an_operand_its_template_names_twice_is_computed_once() -> None:
