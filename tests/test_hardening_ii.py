@@ -672,14 +672,14 @@ def test_a_sweep_with_a_crashing_point_still_writes_its_table_and_figures(
     fails with its reason and the sweep ends with sweep.json, table1.md and the figures."""
     import planar_biped.study.executor as executor
 
-    real = executor.optimize_gait
+    real = executor.optimize_start  # the sweep runs a point's starts as tasks of their own
 
-    def crashing(gait: str, speed: float, **options):
+    def crashing(gait: str, speed: float, start: int, **options):
         if speed == 3.5:
             raise ValueError("need at least one array to concatenate")
-        return real(gait, speed, **options)
+        return real(gait, speed, start, **options)
 
-    monkeypatch.setattr(executor, "optimize_gait", crashing)
+    monkeypatch.setattr(executor, "optimize_start", crashing)
     result = run_sweep(tmp_path, speeds=[2.0, 3.5], gaits=["walking"], starts=1,
                        progress=lambda _: None)  # fmt: skip
     assert [p.converged for p in result.points["walking"]] == [True, False]

@@ -129,6 +129,51 @@ def optimize_gait(
     solve = functools.partial(
         _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf
     )
+    tried = [_first_start(problem, solve, gait, speed, warm_start, also_cold)]
+    tried += [_random_start(problem, solve, speed, k, seed) for k in range(1, starts)]
+    return best_of_starts(gait, speed, tried, unsampled, seed)
+
+
+def optimize_start(
+    gait: str,
+    speed: float,
+    start: int,
+    *,
+    robot: str | RobotSpec = DEFAULT_ROBOT,
+    c_P: float = DEFAULT_C_P,
+    mu: float = DEFAULT_MU,
+    degree: int = DEFAULT_DEGREE,
+    nodes: int = DEFAULT_NODES,
+    clearance: float = SWING_CLEARANCE,
+    min_flight: float = MIN_FLIGHT,
+    warm_start: Gait | None = None,
+    also_cold: bool = False,
+    seed: int = 0,
+) -> tuple[Gait | None, list[str]]:
+    """One start of :func:`optimize_gait`'s multi-start, on its own (a sweep runs a point's
+    starts in parallel): ``start`` 0 is the warm (or default) start with its fallbacks,
+    ``start`` k > 0 the k-th seeded random start. Returns its gait (None: no point to
+    sample) and the reasons of the points that gave none; :func:`best_of_starts` of a
+    point's starts is :func:`optimize_gait`'s result."""
+    if gait not in GAITS:
+        raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
+    check_inputs(speed, c_P, mu)
+    spec = RobotSpec.of(robot)
+    problem = problem_for(spec, gait, degree, nodes, clearance=clearance, min_flight=min_flight)
+    unsampled: list[str] = []
+    solve = functools.partial(
+        _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf
+    )
+    if start == 0:
+        return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
+    return _random_start(problem, solve, speed, start, seed), unsampled
+
+
+def _first_start(
+    problem, solve, gait: str, speed: float, warm_start: Gait | None, also_cold: bool
+) -> Gait | None:
+    """From the warm start (and with ``also_cold`` the default guess too), else the default
+    guess, else the continuation from the anchor speed."""
     result = None
     if warm_start is not None and warm_start.gait == gait:
         result = solve(speed, **_warm_arguments(problem, warm_start, speed))
@@ -140,20 +185,48 @@ def optimize_gait(
         anchor = ANCHOR_SPEED[gait] * problem.units.speed  # the human's, Froude-scaled
         if abs(speed - anchor) <= MAX_CONTINUATION * problem.units.speed:
             result = _better(result, _from_anchor(problem, anchor, speed, solve))
-    if starts > 1:
-        result = _multi_start(problem, result, speed, starts, seed, solve)
-    if result is None:
+    return result
+
+
+def _random_start(problem, solve, speed: float, k: int, seed: int) -> Gait | None:
+    """The k-th seeded random start, given :data:`RANDOM_START_ITERATIONS` iterations."""
+    guess = problem.random_guess(speed, np.random.default_rng([seed, k]))
+    return solve(speed, guess=guess, guessed=True, max_iterations=RANDOM_START_ITERATIONS)
+
+
+def best_of_starts(
+    gait: str, speed: float, tried: list[Gait | None], unsampled: list[str], seed: int = 0
+) -> Gait:
+    """The cheapest converged of a point's starts (the first start first, then the random
+    ones in order; with more than one start its ``solver`` record says how many converged
+    and how many reached the best cot within 0.1 %). Raises OptimizationFailed (with
+    ``.best`` when a point was sampled) when none converged."""
+    best = tried[0]
+    for candidate in tried[1:]:
+        best = _better(best, candidate)
+    if best is not None and len(tried) > 1:
+        cots = [g.metrics["cot"] for g in tried if g is not None and g.converged]
+        record = {
+            "starts": len(tried),
+            "seed": seed,
+            "random_start_iterations": RANDOM_START_ITERATIONS,
+            "starts_converged": len(cots),
+            "starts_at_best": sum(c <= best.metrics["cot"] * (1 + BEST_WITHIN) for c in cots),
+            "start_cots": cots,
+        }
+        best = dataclasses.replace(best, solver={**best.solver, "multi_start": record})
+    if best is None:
         raise OptimizationFailed(
             f"no converged {gait} gait at {speed} m/s: {'; '.join(dict.fromkeys(unsampled))}"
         )
-    if not result.converged:
-        reasons = "; ".join(result.solver.get("reasons", [])) or result.solver.get("status")
+    if not best.converged:
+        reasons = "; ".join(best.solver.get("reasons", [])) or best.solver.get("status")
         raise OptimizationFailed(
             f"no converged {gait} gait at {speed} m/s: {reasons} "
-            f"(best point: cot {result.metrics['cot']:.4f})",
-            best=result,
+            f"(best point: cot {best.metrics['cot']:.4f})",
+            best=best,
         )
-    return result
+    return best
 
 
 def _attempt(optimize, unsampled: list[str], speed: float, **options) -> Gait | None:
@@ -174,33 +247,6 @@ def _warm_arguments(problem, warm_start: Gait, speed: float) -> dict:
     if len(stored.get("x", [])) == problem.nlp.size[0]:  # same NLP: the full point
         return {"guess": np.asarray(stored["x"], dtype=float), "multipliers": stored}
     return {"guess": problem.guess_from(warm_start.parameters, speed)}
-
-
-def _multi_start(
-    problem, first: Gait | None, speed: float, starts: int, seed: int, solve
-) -> Gait | None:
-    """The cheapest converged of ``first`` and ``starts - 1`` seeded random starts."""
-    tried = [first]
-    for k in range(1, starts):
-        rng = np.random.default_rng([seed, k])
-        guess = problem.random_guess(speed, rng)
-        limit = RANDOM_START_ITERATIONS
-        tried.append(solve(speed, guess=guess, guessed=True, max_iterations=limit))
-    best = first
-    for gait in tried[1:]:
-        best = _better(best, gait)
-    if best is None:
-        return None
-    cots = [g.metrics["cot"] for g in tried if g is not None and g.converged]
-    record = {
-        "starts": starts,
-        "seed": seed,
-        "random_start_iterations": RANDOM_START_ITERATIONS,
-        "starts_converged": len(cots),
-        "starts_at_best": sum(c <= best.metrics["cot"] * (1 + BEST_WITHIN) for c in cots),
-        "start_cots": cots,
-    }
-    return dataclasses.replace(best, solver={**best.solver, "multi_start": record})
 
 
 def _better(a: Gait | None, b: Gait | None) -> Gait | None:
@@ -224,4 +270,4 @@ def _from_anchor(problem, anchor: float, speed: float, solve) -> Gait | None:
     return current
 
 
-__all__ = ["check_inputs", "optimize_gait", "problem_for"]
+__all__ = ["best_of_starts", "check_inputs", "optimize_gait", "optimize_start", "problem_for"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import ctypes
 import dataclasses
+import functools
 import os
 import signal
 import sys
@@ -25,7 +26,7 @@ from typing import Any
 from planar_biped.defaults import DEFAULT_SETTINGS, ProblemSettings
 from planar_biped.errors import BadInput, OptimizationFailed, PlanarBipedError
 from planar_biped.gait import Gait
-from planar_biped.gaits.optimize import optimize_gait
+from planar_biped.gaits.optimize import best_of_starts, optimize_gait, optimize_start
 from planar_biped.model.robot import RobotSpec
 
 CONNECT_TIMEOUT = 10.0  # [s] for a Dask scheduler to answer
@@ -46,35 +47,71 @@ class Task:
     also_cold: bool = False  # also start from the default guess, keep the cheaper gait
     starts: int = 1  # multi-start: random initial guesses besides the warm start
     settings: ProblemSettings = DEFAULT_SETTINGS  # discretization and design bounds
+    start: int | None = None  # only this start of the multi-start (see run_task)
+
+    def part(self, start: int) -> Task:
+        """The task of one start of this point (0: the warm start, k: random start k)."""
+        return dataclasses.replace(self, start=start)
 
 
 def run_task(task: Task) -> dict[str, Any]:
-    """Optimize one point; returns {converged, gait (file dict or None), reason, wall_time}."""
+    """Optimize one point; returns {converged, gait (file dict or None), reason, wall_time}.
+
+    A task with ``start`` set runs that start alone (:func:`~planar_biped.gaits.optimize.
+    optimize_start`) and returns {start: {gait, unsampled}, wall_time}, or a failure as
+    above; :func:`merge_starts` of a point's parts in order is the whole point's result."""
     start = time.perf_counter()
     warm = Gait.from_dict(task.warm) if task.warm else None
-    try:
-        gait = optimize_gait(
-            task.gait,
-            task.speed,
-            robot=task.robot,
-            c_P=task.c_P,
-            mu=task.mu,
-            warm_start=warm,
-            also_cold=task.also_cold,
-            starts=task.starts,
-            **dataclasses.asdict(task.settings),
-        )
-        result = {"converged": True, "gait": gait.to_dict(), "reason": ""}
-    except OptimizationFailed as exc:
-        best = exc.best.to_dict() if isinstance(exc.best, Gait) else None
-        result = {"converged": False, "gait": best, "reason": str(exc)}
-    except PlanarBipedError as exc:
-        result = {"converged": False, "gait": None, "reason": str(exc)}
-    except Exception as exc:  # a bug at one point must not end the study: report it there
-        reason = f"internal error ({type(exc).__name__}: {exc})"
-        result = {"converged": False, "gait": None, "reason": reason}
+    options = dataclasses.asdict(task.settings)
+    if task.start is None:
+        result = _outcome(lambda: optimize_gait(
+            task.gait, task.speed, robot=task.robot, c_P=task.c_P, mu=task.mu, warm_start=warm,
+            also_cold=task.also_cold, starts=task.starts, **options))  # fmt: skip
+    else:
+        result = _outcome(lambda: optimize_start(
+            task.gait, task.speed, task.start, robot=task.robot, c_P=task.c_P, mu=task.mu,
+            warm_start=warm, also_cold=task.also_cold, **options))  # fmt: skip
     result["wall_time"] = time.perf_counter() - start
     return result
+
+
+def merge_starts(task: Task, parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """The result of the whole point from its parts' results (start 0, 1, ... in order), as
+    :func:`run_task` of the point gives it: the first part that failed ends the point there,
+    as in :func:`~planar_biped.gaits.optimize.optimize_gait`."""
+    tried, unsampled = [], []
+    for part in parts:
+        if "start" not in part:
+            result = dict(part)
+            break
+        gait = part["start"]["gait"]
+        tried.append(Gait.from_dict(gait) if gait is not None else None)
+        unsampled += part["start"]["unsampled"]
+    else:
+        result = _outcome(
+            functools.partial(best_of_starts, task.gait, task.speed, tried, unsampled)
+        )
+    result["wall_time"] = sum(part["wall_time"] for part in parts)  # the point's work
+    return result
+
+
+def _outcome(call: Callable[[], Any]) -> dict[str, Any]:
+    """{converged, gait, reason} of a call returning a Gait, or {start: {gait, unsampled}}
+    of one returning a start; a failure is reported at its point, never raised."""
+    try:
+        out = call()
+        if isinstance(out, Gait):
+            return {"converged": True, "gait": out.to_dict(), "reason": ""}
+        gait, unsampled = out
+        return {"start": {"gait": gait.to_dict() if gait else None, "unsampled": unsampled}}
+    except OptimizationFailed as exc:
+        best = exc.best.to_dict() if isinstance(exc.best, Gait) else None
+        return {"converged": False, "gait": best, "reason": str(exc)}
+    except PlanarBipedError as exc:
+        return {"converged": False, "gait": None, "reason": str(exc)}
+    except Exception as exc:  # a bug at one point must not end the study: report it there
+        reason = f"internal error ({type(exc).__name__}: {exc})"
+        return {"converged": False, "gait": None, "reason": reason}
 
 
 class _Deferred:

@@ -43,7 +43,14 @@ from planar_biped.gait import GAITS, Gait, load_gait, save_gait
 from planar_biped.gaits.optimize import check_inputs
 from planar_biped.metrics import energy_metrics
 from planar_biped.model.robot import Robot, RobotSpec
-from planar_biped.study.executor import Executor, Task, in_main_thread, raise_interrupt, run_task
+from planar_biped.study.executor import (
+    Executor,
+    Task,
+    in_main_thread,
+    merge_starts,
+    raise_interrupt,
+    run_task,
+)
 from planar_biped.study.results import (
     Point,
     SweepInterrupted,
@@ -278,6 +285,8 @@ def run_sweep(
         raise BadInput(f"--jobs must be at least 1, got {jobs}")
     for v in speeds:
         check_inputs(v, c_P, mu)
+    if not isinstance(starts, int) or starts < 1:
+        raise BadInput(f"starts must be a positive integer, got {starts!r}")
     spec = RobotSpec.of(robot)
     model = spec.load()
     out = Path(directory)
@@ -354,7 +363,10 @@ def _sweep(
     executor = Executor(jobs, scheduler)
     seed, chains = _continuation_order(speeds)
     order = {g: [list(c) for c in chains] for g in gaits}
-    pending: dict[Any, tuple[Task, int | None]] = {}  # future -> (task, chain index)
+    # a point's starts run as tasks of their own, so the workers share its random starts
+    pending: dict[Any, tuple[Task, int]] = {}  # future -> (the point's task, start)
+    parts: dict[tuple[str, float], list] = {}  # a point's results by start (None: running)
+    chain_of: dict[tuple[str, float], int | None] = {}
     busy: set[tuple[str, int]] = set()
 
     def submit(g: str, v: float, chain: int | None) -> None:
@@ -363,7 +375,9 @@ def _sweep(
         task = Task(
             g, v, spec, c_P, mu, warm.to_dict() if warm else None, cold_starts, starts, settings
         )
-        pending[executor.submit(run_task, task)] = (task, chain)
+        parts[(g, v)], chain_of[(g, v)] = [None] * starts, chain
+        for k in range(starts):
+            pending[executor.submit(run_task, task.part(k))] = (task, k)
         if chain is not None:
             busy.add((g, chain))
 
@@ -388,8 +402,14 @@ def _sweep(
         started, finished = time.perf_counter(), reused
         while pending:
             for future in executor.wait_any(list(pending)):
-                task, chain = pending.pop(future)
-                result = future.result()
+                task, k = pending.pop(future)
+                results = parts[(task.gait, task.speed)]
+                results[k] = future.result()
+                if any(r is None for r in results):
+                    continue
+                del parts[(task.gait, task.speed)]
+                chain = chain_of.pop((task.gait, task.speed))
+                result = merge_starts(task, results)
                 record(task, result)
                 finished += 1
                 computed += 1

@@ -25,6 +25,23 @@ def test_multi_start_is_recorded_and_reproducible() -> None:
     assert a.metrics == b.metrics
 
 
+def test_a_points_starts_run_apart_give_the_multi_start_gait() -> None:
+    """The sweep runs a point's starts as tasks of their own (study.executor.Task.part) and
+    merges them: the same gait, record included, as the starts run one after the other."""
+    from planar_biped.model.robot import RobotSpec
+    from planar_biped.study.executor import Task, merge_starts, run_task
+
+    task = Task("running", 1.7, RobotSpec.of("human_five_link"), DEFAULT_C_P, 1.0, starts=3)
+    whole = run_task(task)
+    merged = merge_starts(task, [run_task(task.part(k)) for k in range(3)])
+    assert merged["converged"] and merged["reason"] == whole["reason"] == ""
+    for gait in (whole["gait"], merged["gait"]):
+        gait.pop("provenance", None)
+        gait["solver"].pop("wall_time")
+    assert merged["gait"] == whole["gait"]
+    assert merged["gait"]["solver"]["multi_start"]["starts"] == 3
+
+
 def test_bad_number_of_starts_is_refused() -> None:
     with pytest.raises(BadInput, match="starts"):
         optimize_gait("walking", 1.8, starts=0)
