@@ -43,7 +43,7 @@ from planar_biped.gaits import c_source
 from planar_biped.gaits.kernel_form import NodeKernel
 
 # -O1 would evaluate CasADi's generated Hessians 3.5x faster than -O0, but takes 16 s instead of
-# 2 s to build them; c_source's code at -O0 is about as fast, and builds in 1.5 s
+# 2 s to build them; c_source's code at -O0 is 2-2.5x faster than CasADi's and builds in 2-3 s
 CFLAGS = ("-shared", "-fPIC", "-O0")
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 _noticed: set[str] = set()
