@@ -1,7 +1,8 @@
 """Where a study's optimizations run: this process, local worker processes or a Dask cluster.
 
-The unit of work is one (robot, gait, speed, c_P) optimization (:func:`run_task`, a picklable
-:class:`Task`); :class:`Executor` submits tasks and waits for any to finish. SIGTERM is turned
+The unit of work is one (robot, gait, speed, c_P) optimization, or one start of its
+multi-start (:func:`run_task`, a picklable :class:`Task`; :func:`merge_starts` joins a point's
+starts); :class:`Executor` submits tasks and waits for any to finish. SIGTERM is turned
 into a KeyboardInterrupt (:func:`raise_interrupt`) so a study stops as on Ctrl-C, keeping
 every finished result; :meth:`Executor.close` then ends the running workers at once. Worker
 processes die with the study: each watches its parent (:func:`_watch_parent`), so a SIGKILL
