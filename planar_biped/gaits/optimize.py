@@ -113,22 +113,10 @@ def optimize_gait(
     many reached the best cot within 0.1 %. Raises OptimizationFailed
     (with ``.best``) when no start converges or the dense feasibility check fails.
     """
-    if gait not in GAITS:
-        raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
-    check_inputs(speed, c_P, mu)
     if not isinstance(starts, int) or starts < 1:
         raise BadInput(f"starts must be a positive integer, got {starts!r}")
-    spec = RobotSpec.of(robot)
-    if not (math.isfinite(clearance) and clearance >= 0):
-        raise BadInput(f"clearance must be a non-negative length [m], got {clearance!r}")
-    if not (math.isfinite(min_flight) and min_flight > 0):
-        raise BadInput(f"min_flight must be a positive duration [s], got {min_flight!r}")
-    # a clear error for a bad URDF first
-    problem = problem_for(spec, gait, degree, nodes, clearance=clearance, min_flight=min_flight)
-    unsampled: list[str] = []  # reasons of solver points that gave no gait to sample
-    solve = functools.partial(
-        _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf
-    )
+    settings = (degree, nodes, clearance, min_flight)
+    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
     tried = [_first_start(problem, solve, gait, speed, warm_start, also_cold)]
     tried += [_random_start(problem, solve, speed, k, seed) for k in range(1, starts)]
     return best_of_starts(gait, speed, tried, unsampled, seed)
@@ -155,18 +143,32 @@ def optimize_start(
     ``start`` k > 0 the k-th seeded random start. Returns its gait (None: no point to
     sample) and the reasons of the points that gave none; :func:`best_of_starts` of a
     point's starts is :func:`optimize_gait`'s result."""
+    settings = (degree, nodes, clearance, min_flight)
+    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
+    if start == 0:
+        return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
+    return _random_start(problem, solve, speed, start, seed), unsampled
+
+
+def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight):
+    """The inputs checked (one-line BadInput), then (problem, solve, unsampled): the gait's
+    NLP, one sampled solve of it (:func:`_attempt`) and the reasons of the solver points
+    that gave no gait to sample."""
     if gait not in GAITS:
         raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
     check_inputs(speed, c_P, mu)
     spec = RobotSpec.of(robot)
+    if not (math.isfinite(clearance) and clearance >= 0):
+        raise BadInput(f"clearance must be a non-negative length [m], got {clearance!r}")
+    if not (math.isfinite(min_flight) and min_flight > 0):
+        raise BadInput(f"min_flight must be a positive duration [s], got {min_flight!r}")
+    # a clear error for a bad URDF first
     problem = problem_for(spec, gait, degree, nodes, clearance=clearance, min_flight=min_flight)
     unsampled: list[str] = []
     solve = functools.partial(
         _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf
     )
-    if start == 0:
-        return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
-    return _random_start(problem, solve, speed, start, seed), unsampled
+    return problem, solve, unsampled
 
 
 def _first_start(
