@@ -154,7 +154,8 @@ def test_an_internal_error_at_one_sweep_point_is_that_point_failing(
 def test_running_at_8_m_s_fails_with_its_reason(tmp_path: Path) -> None:
     """On main: exit 1 'internal error: need at least one array to concatenate' after 90 s.
     Now: exit 1 with the reason; the best point beside --out when the solver's point has a
-    motion to sample (here every point's stance runs backwards from theta+: none)."""
+    motion to sample (here every point's stance runs backwards from theta+: none). IPOPT's
+    restoration phase then sat at one point for 750 iterations (200 s): the stall ends it."""
     out = tmp_path / "r.json"
     cmd = [sys.executable, "-m", "planar_biped.cli", "optimize", "running", "--speed", "8",
            "--out", str(out)]  # fmt: skip
@@ -162,6 +163,8 @@ def test_running_at_8_m_s_fails_with_its_reason(tmp_path: Path) -> None:
     assert proc.returncode == 1, proc.stderr
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr
     assert "no converged running gait at 8.0 m/s" in proc.stderr
+    assert "Stalled: no step in 3 iterations" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()[-1]) < 600  # the first reasons, not all 18
     assert not out.exists()
     best = (tmp_path / "r.unconverged.json").is_file()
     assert best or "no gait to sample" in proc.stderr, proc.stderr

@@ -17,9 +17,11 @@ import casadi as ca
 import numpy as np
 
 from planar_biped.gaits.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
+from planar_biped.gaits.stall_watch import STALLED, StallWatch
 
-# CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports this status
-INTERRUPTED = "NonIpopt_Exception_Thrown"
+# CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports the first status;
+# the second when a signal handler's exception interrupts the call of the iteration callback
+INTERRUPTED = ("NonIpopt_Exception_Thrown", "User_Requested_Stop")
 # a start from a constructed guess (the default or a random one): the adaptive barrier without
 # its switch to monotone mode (the line search's filter still globalizes the steps). From the
 # default guesses at 1.5-2.5 m/s (Froude-scaled) the switch cost convergence at 2 of 11 speeds
@@ -293,6 +295,7 @@ class NLP:
         self._row_names = self._g_names + [n for c in calls for n in c.kernel.row_names]
         self._x_lo = np.concatenate([b.lower for b in self._blocks])
         self._x_hi = np.concatenate([b.upper for b in self._blocks])
+        self._watch = StallWatch(*self.size, self.p.shape[0])
 
     @property
     def size(self) -> tuple[int, int]:
@@ -311,6 +314,7 @@ class NLP:
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
             "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
+            "iteration_callback": self._watch,
             **mode,
         }
         opts.update(self._options)
@@ -375,12 +379,14 @@ class NLP:
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()
+        self._watch.reset()
         with _signals_noted() as received:
             result = solver(**args)
         wall = time.perf_counter() - start
+        self._watch.rethrow()  # Ctrl-C or a signal handler's exception in the callback
         stats = solver.stats()
-        if stats.get("return_status") == INTERRUPTED:
-            # CasADi turns the exception of a signal handler into this status: raise it again
+        if stats.get("return_status") in INTERRUPTED and not self._watch.stalled:
+            # CasADi turns the exception of a signal handler into a status: raise it again
             for signum, handler in received:
                 handler(signum, None)
             raise KeyboardInterrupt  # Ctrl-C
@@ -389,7 +395,7 @@ class NLP:
         violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)
         violation = np.where(np.isfinite(violation), violation, np.inf)
         worst = int(np.argmax(violation)) if violation.size else 0
-        status = str(stats.get("return_status", "unknown"))
+        status = STALLED if self._watch.stalled else str(stats.get("return_status", "unknown"))
         return Solution(
             values=self.unpack(x),
             objective=float(result["f"]),

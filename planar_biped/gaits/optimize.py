@@ -35,6 +35,7 @@ from planar_biped.gaits.problem import check_form, nlp_form
 from planar_biped.model.robot import RobotSpec
 
 BEST_WITHIN = 1e-3  # a start "reached the best" when its cot is within 0.1 % of it
+SHOWN_REASONS = 3  # a failure's message names its first reasons; the best point has them all
 
 
 def check_inputs(speed: float, c_P: float, mu: float) -> None:
@@ -218,17 +219,22 @@ def best_of_starts(
         }
         best = dataclasses.replace(best, solver={**best.solver, "multi_start": record})
     if best is None:
-        raise OptimizationFailed(
-            f"no converged {gait} gait at {speed} m/s: {'; '.join(dict.fromkeys(unsampled))}"
-        )
+        raise OptimizationFailed(f"no converged {gait} gait at {speed} m/s: {_named(unsampled)}")
     if not best.converged:
-        reasons = "; ".join(best.solver.get("reasons", [])) or best.solver.get("status")
+        reasons = _named(best.solver.get("reasons", [])) or best.solver.get("status")
         raise OptimizationFailed(
             f"no converged {gait} gait at {speed} m/s: {reasons} "
             f"(best point: cot {best.metrics['cot']:.4f})",
             best=best,
         )
     return best
+
+
+def _named(reasons: list[str]) -> str:
+    """The first :data:`SHOWN_REASONS` distinct reasons, and how many more there are."""
+    distinct = list(dict.fromkeys(reasons))
+    more = len(distinct) - SHOWN_REASONS
+    return "; ".join(distinct[:SHOWN_REASONS]) + (f"; and {more} more" if more > 0 else "")
 
 
 def _attempt(optimize, unsampled: list[str], speed: float, **options) -> Gait | None:

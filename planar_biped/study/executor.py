@@ -4,7 +4,8 @@ The unit of work is one (robot, gait, speed, c_P) optimization, or one start of 
 multi-start (:func:`run_task`, a picklable :class:`Task`; :func:`merge_starts` joins a point's
 starts); :class:`Executor` submits tasks and waits for any to finish. SIGTERM is turned
 into a KeyboardInterrupt (:func:`raise_interrupt`) so a study stops as on Ctrl-C, keeping
-every finished result; :meth:`Executor.close` then ends the running workers at once. Worker
+every finished result; :meth:`Executor.close` then ends the running workers at once, with
+the compilers a worker started (each worker leads a process group of its own). Worker
 processes die with the study: each watches its parent (:func:`_watch_parent`), so a SIGKILL
 of the study leaves no worker behind.
 """
@@ -131,12 +132,16 @@ class _Deferred:
 
 
 def _watch_parent(study_pid: int) -> None:
-    """Worker initializer: end this worker when the study process is gone.
+    """Worker initializer: lead a process group (:func:`_stop` ends it whole: the worker and
+    the C compilers building its kernels on a first run, which outlived a SIGTERM otherwise);
+    end this worker when the study process is gone.
 
     On Linux the kernel sends SIGKILL when the parent (the forkserver) dies; and a daemon
     thread polls every :data:`PARENT_POLL` s that the study (``study_pid``) still exists, which
     also covers the forkserver outliving the study.
     """
+    if hasattr(os, "setpgid"):
+        os.setpgid(0, 0)
     if sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(None, use_errno=True)
@@ -237,11 +242,22 @@ class Executor:
             self._pool.shutdown(wait=False, cancel_futures=True)
             if stop:
                 for process in workers:  # the study's own worker processes
-                    process.terminate()
+                    _stop(process)
                 for process in workers:
                     process.join(5.0)
         if self._client is not None:
             self._client.close()
+
+
+def _stop(process) -> None:
+    """SIGTERM to a worker's process group (the worker and its compilers), else to it."""
+    try:
+        if os.getpgid(process.pid) == process.pid:
+            os.killpg(process.pid, signal.SIGTERM)
+            return
+    except (AttributeError, OSError):  # no process groups (Windows), or already gone
+        pass
+    process.terminate()
 
 
 def in_main_thread() -> bool:
