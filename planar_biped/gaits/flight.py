@@ -30,7 +30,7 @@ from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import cumulative_simpson, hermite
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
-from planar_biped.model.functions import named
+from planar_biped.model.functions import mapped, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 
@@ -185,12 +185,12 @@ def flight_samples(fz: FlightZeroDynamics, orbit: RunningOrbit, q_lo, com0, vcom
 
     grid = np.linspace(0.0, 1.0, PITCH_PHASES)
     m = len(grid)
-    rate = T * np.asarray(fz.pitch_rate.map(m)(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c))
+    rate = T * np.asarray(mapped(fz.pitch_rate, m)(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c))
     rate = rate.ravel()  # d pitch / d s_f [rad]
     pitch_grid = q_lo[2] + cumulative_simpson(rate, 1.0 / (m - 1))
     pitch = hermite(grid, pitch_grid, rate, np.asarray(s, dtype=float))
     n = len(s)
-    out = fz.node.map(n)(
+    out = mapped(fz.node, n)(
         s[None, :],
         np.tile(alpha_f, (1, n)),
         T,

@@ -32,7 +32,7 @@ from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
-from planar_biped.model.functions import named
+from planar_biped.model.functions import mapped, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales, characteristic_momentum
 
@@ -464,7 +464,7 @@ def stance_in_time(
     t_limit = MAX_STANCE_TIMES * float(np.sqrt(leg / robot.gravity_acceleration))
     s = np.linspace(0.0, 1.0, CLOCK_PHASES)
     n = len(s)
-    k1, k2 = zd.kappas.map(n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
+    k1, k2 = mapped(zd.kappas, n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
     k1, k2 = np.asarray(k1).ravel(), np.asarray(k2).ravel()
     nothing = (
         "the stance zero dynamics of the solver's last point do not move from theta+ "
@@ -489,7 +489,9 @@ def stance_samples(
     n = len(times)
     o = {
         k: np.asarray(v)
-        for k, v in named(zd.unit.map(n), s[None, :], np.tile(alpha, (1, n)), th_p, th_m).items()
+        for k, v in named(
+            mapped(zd.unit, n), s[None, :], np.tile(alpha, (1, n)), th_p, th_m
+        ).items()
     }
     th_dot = o["kappa1"].ravel() * L
     td2 = th_dot**2

@@ -7,6 +7,7 @@ exact derivatives; every output is tested against Pinocchio at random states
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import casadi as ca
@@ -76,3 +77,11 @@ class RobotFunctions:
 def named(function: ca.Function, *args: Any) -> dict[str, Any]:
     """The outputs of a CasADi function by name (symbolic or numeric arguments)."""
     return dict(zip(function.name_out(), function(*args), strict=True))
+
+
+@functools.lru_cache(maxsize=64)
+def mapped(function: ca.Function, n: int) -> ca.Function:
+    """``function.map(n)`` (its evaluation at n points, serially), built once per function
+    and n: building a map takes 3-5 ms, and every gait sampled maps the same functions to the
+    same sample counts (10-15 % of a sampling)."""
+    return function.map(n)
