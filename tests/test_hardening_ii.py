@@ -34,6 +34,7 @@ from planar_biped.errors import BadInput, OptimizationFailed, RobotModelError
 from planar_biped.gait import save_gait
 from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.optimize import optimize_gait, problem_for
+from planar_biped.gaits.stall_watch import STALLED
 from planar_biped.gaits.stance import limit_checks, stance_in_time
 from planar_biped.model.robot import Robot
 from planar_biped.simulate import GaitSimulator, simulate
@@ -163,7 +164,7 @@ def test_running_at_8_m_s_fails_with_its_reason(tmp_path: Path) -> None:
     assert proc.returncode == 1, proc.stderr
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr
     assert "no converged running gait at 8.0 m/s" in proc.stderr
-    assert "Stalled: no step in 3 iterations" in proc.stderr
+    assert STALLED in proc.stderr
     assert len(proc.stderr.strip().splitlines()[-1]) < 600  # the first reasons, not all 18
     assert not out.exists()
     best = (tmp_path / "r.unconverged.json").is_file()

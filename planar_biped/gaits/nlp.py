@@ -314,7 +314,7 @@ class NLP:
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
             "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
-            "iteration_callback": self._watch,
+            **self._watch.options,
             **mode,
         }
         opts.update(self._options)

@@ -12,7 +12,7 @@ import pytest
 
 from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.gaits.optimize import problem_for
-from planar_biped.gaits.stall_watch import STALL_ITERATIONS, StallWatch
+from planar_biped.gaits.stall_watch import STALL_CHECKS, StallWatch
 
 
 def _iterate(watch: StallWatch, x: np.ndarray, lam_g: np.ndarray) -> int:
@@ -27,7 +27,7 @@ def test_only_an_unmoved_point_and_multipliers_stop_the_solve() -> None:
     watch = StallWatch(4, 2, 1)
     x, lam = np.arange(4.0), np.ones(2)
     assert _iterate(watch, x, lam) == 0
-    for k in range(1, STALL_ITERATIONS):  # unmoved, not yet long enough
+    for k in range(1, STALL_CHECKS):  # unmoved, not yet long enough
         assert _iterate(watch, x, lam) == 0, k
     assert _iterate(watch, x, lam) == 1 and watch.stalled
     watch.reset()
@@ -66,7 +66,7 @@ def test_an_exception_raised_in_the_callback_leaves_the_solve(monkeypatch) -> No
     monkeypatch.setattr(StallWatch, "_stalled", raising)
     with pytest.raises(Stop):
         problem.solve(2.0, c_P=DEFAULT_C_P)
-    assert len(calls) == 5  # stopped at the iteration that raised
+    assert len(calls) == 5  # stopped at the check that raised
 
 
 @pytest.mark.parametrize("delay", [0.02, 0.2, 0.4])
