@@ -155,16 +155,19 @@ def test_an_internal_error_at_one_sweep_point_is_that_point_failing(
 def test_running_at_8_m_s_fails_with_its_reason(tmp_path: Path) -> None:
     """On main: exit 1 'internal error: need at least one array to concatenate' after 90 s.
     Now: exit 1 with the reason; the best point beside --out when the solver's point has a
-    motion to sample (here every point's stance runs backwards from theta+: none). IPOPT's
-    restoration phase then sat at one point for 750 iterations (200 s): the stall ends it."""
+    motion to sample. Which reason depends on IPOPT's path, which rounding changes: before
+    the kernels' subexpressions were merged its restoration phase sat at one point for 750
+    iterations (200 s) until the stall watch ended it (tests/gaits/test_stall_watch.py);
+    now it ends in 5 s at a point whose flight dips a foot below the ground."""
     out = tmp_path / "r.json"
     cmd = [sys.executable, "-m", "planar_biped.cli", "optimize", "running", "--speed", "8",
            "--out", str(out)]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, env=_env(), timeout=900)
     assert proc.returncode == 1, proc.stderr
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr
-    assert "no converged running gait at 8.0 m/s" in proc.stderr
-    assert STALLED in proc.stderr
+    reason = proc.stderr.split("no converged running gait at 8.0 m/s: ")[-1]
+    assert reason != proc.stderr and reason.strip(), proc.stderr
+    assert any(known in reason for known in (STALLED, "dense check", "Infeasible")), reason
     assert len(proc.stderr.strip().splitlines()[-1]) < 600  # the first reasons, not all 18
     assert not out.exists()
     best = (tmp_path / "r.unconverged.json").is_file()

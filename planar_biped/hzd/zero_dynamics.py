@@ -27,7 +27,7 @@ import numpy as np
 
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.phase import phase_weights
-from planar_biped.model.functions import RobotFunctions
+from planar_biped.model.functions import RobotFunctions, merged
 
 UNIT_OUTPUTS = ["q", "v_dir", "a_g", "a_v", "u_g", "u_v", "F_g", "F_v", "kappa1", "kappa2",
                 "swing_foot"]  # fmt: skip
@@ -66,34 +66,37 @@ class StanceZeroDynamics:
         self.core = ca.Function(
             "stance_core",
             [theta, span, qb, dh, ddh],
-            list(self._core(theta, span, qb, dh, ddh)),
+            merged(self._core(theta, span, qb, dh, ddh)),
             ["theta", "span", "qb", "dqb_ds", "ddqb_ds2"],
             UNIT_OUTPUTS,
         )
         self.unit = ca.Function(
             "stance_unit",
             args,
-            list(unit),
+            merged(unit),
             names,
             UNIT_OUTPUTS,
         )
         q, v_dir, a_g, a_v, u_g, u_v, F_g, F_v, k1, k2, foot1 = unit
-        self.kappas = ca.Function("stance_kappas", args, [k1, k2], names, ["kappa1", "kappa2"])
+        self.kappas = ca.Function("stance_kappas", args, merged([k1, k2]), names,
+                                  ["kappa1", "kappa2"])  # fmt: skip
         td2 = th_dot**2
         self.node = ca.Function(
             "stance_node",
             [*args, th_dot],
-            [
-                q,
-                v_dir * th_dot,
-                a_g + td2 * a_v,
-                u_g + td2 * u_v,
-                F_g + td2 * F_v,
-                k1,
-                k2,
-                foot1,
-                th_dot / k1,
-            ],
+            merged(
+                [
+                    q,
+                    v_dir * th_dot,
+                    a_g + td2 * a_v,
+                    u_g + td2 * u_v,
+                    F_g + td2 * F_v,
+                    k1,
+                    k2,
+                    foot1,
+                    th_dot / k1,
+                ]
+            ),
             [*names, "theta_dot"],
             ["q", "v", "a", "u", "F", "kappa1", "kappa2", "swing_foot", "L"],
         )
@@ -170,18 +173,18 @@ class FlightZeroDynamics:
         self.core = ca.Function(
             "flight_core",
             core_in,
-            list(self._core(*core_in)),
+            merged(self._core(*core_in)),
             ["s_f", "qb", "dqb_ds", "ddqb_ds2", "T_f", "pitch", "com0", "vcom0", "L_c"],
             ["q", "v", "a", "u", "foot0", "foot1", "pitch_rate"],
         )
         curves = bezier(alpha, s)
         rate = self._pitch_rate(curves[0], curves[1] / T, L_c)
-        self.pitch_rate = ca.Function("pitch_rate", [s, alpha, T, L_c], [rate])
+        self.pitch_rate = ca.Function("pitch_rate", [s, alpha, T, L_c], merged([rate]))
         out = self.core(s, *curves, T, pitch, com0, vcom0, L_c)[:6]
         self.node = ca.Function(
             "flight_node",
             [s, alpha, T, pitch, com0, vcom0, L_c],
-            out,
+            merged(out),
             ["s_f", "alpha_f", "T_f", "pitch", "com0", "vcom0", "L_c"],
             ["q", "v", "a", "u", "foot0", "foot1"],
         )
