@@ -150,6 +150,19 @@ def _curved(hessian: ca.Sparsity, n_x: int) -> list[int]:
     return [i - n_x for i in sorted(set(hessian.row())) if i >= n_x]
 
 
+def _rows_of_product(rows: list[int], D: list[ca.MX], Zu: list[ca.DM]) -> ca.MX:
+    """The given rows of vertcat(D_k Zu_k): each D_k's rows selected before the product
+    (walking's Hessian needs 2 of a stance node's 15 terms; the same sums in the same order)."""
+    out, offset = [], 0
+    for D_k, Zu_k in zip(D, Zu, strict=True):
+        size = D_k.shape[0]
+        local = [r - offset for r in rows if offset <= r < offset + size]
+        if local:
+            out.append(ca.mtimes(D_k[local, :], Zu_k))
+        offset += size
+    return ca.vertcat(*out)
+
+
 def groups(calls: list[KernelCall]) -> list[list[KernelCall]]:
     """The calls by kernel, kernels in order of first call: the order of the kernels' rows
     in the constraint vector and of their terms in c."""
@@ -234,7 +247,7 @@ def kernel_derivatives(
     curved = _curved(H_ww.sparsity(), n_x)
     if curved:
         w_c = [n_x + i for i in curved]
-        G_c = G[curved, :]
+        G_c = _rows_of_product(curved, D_terms, Zus)
         cross = ca.mtimes(H[:n_x, w_c], G_c)
         hess = hess + cross + cross.T + ca.mtimes(G_c.T, ca.mtimes(H[w_c, w_c], G_c))
     row, term = n_out, 0
