@@ -84,15 +84,12 @@ def set_command(command: str | None) -> None:
 
 
 def package_version() -> str:
-    """The installed distribution's version, or the package's ``__version__`` without one."""
-    from importlib import metadata
+    """The package's version, ``planar_biped.__version__`` (pyproject.toml's version: the
+    tests check the installed metadata against it). Not read from the metadata: importing
+    ``importlib.metadata`` and finding the distribution take 35 ms of every command."""
+    from planar_biped import __version__
 
-    try:
-        return metadata.version("planar-biped")
-    except metadata.PackageNotFoundError:
-        from planar_biped import __version__
-
-        return __version__
+    return __version__
 
 
 @cache

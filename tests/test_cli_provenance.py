@@ -47,17 +47,15 @@ def test_version_prints_the_package_version(capsys: pytest.CaptureFixture[str]) 
     assert out.startswith(f"planar-biped {files.package_version()}")
 
 
-def test_package_version_falls_back_to_dunder_version(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Without installed metadata (a bare checkout) the version is planar_biped.__version__."""
+def test_package_version_is_the_installed_distributions() -> None:
+    """The version files record is planar_biped.__version__, which must equal the installed
+    metadata's (pyproject.toml's): a release that bumps one and not the other fails here."""
     from importlib import metadata
 
     import planar_biped
 
-    def missing(name: str) -> str:
-        raise metadata.PackageNotFoundError(name)
-
-    monkeypatch.setattr(metadata, "version", missing)
     assert files.package_version() == planar_biped.__version__
+    assert metadata.version("planar-biped") == planar_biped.__version__
 
 
 def test_git_commit_is_a_hash_or_none() -> None:

@@ -24,9 +24,7 @@ gets another library and an edited URDF a new one.
 from __future__ import annotations
 
 import contextlib
-import functools
 import hashlib
-import importlib.metadata
 import os
 import shlex
 import subprocess
@@ -38,7 +36,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planar_biped.files import cache_dir
+from planar_biped.files import cache_dir, package_version
 from planar_biped.gaits import c_source
 from planar_biped.gaits.kernel_form import NodeKernel
 
@@ -72,18 +70,10 @@ def source(function: ca.Function) -> str:
 def library_path(kernel: NodeKernel) -> Path:
     """The cached library of a kernel (see the module docstring for the key): its value
     function, serialized, determines its derivatives and their generated source."""
-    parts = [_package_version(), ca.__version__, repr(CFLAGS), c_source.VERSION,
+    parts = [package_version(), ca.__version__, repr(CFLAGS), c_source.VERSION,
              kernel.value.serialize()]  # fmt: skip
     key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
     return cache_dir() / f"{kernel.name}-{key[:32]}.so"
-
-
-@functools.cache
-def _package_version() -> str:
-    try:
-        return importlib.metadata.version("planar_biped")
-    except importlib.metadata.PackageNotFoundError:  # a source tree that is not installed
-        return "unknown"
 
 
 def _digest(path: Path) -> str:
