@@ -71,3 +71,25 @@ def test_impact_equals_pinocchio_impulse_dynamics(functions, robot, states) -> N
         _close(o["v_plus"], expected.v_plus)
         _close(o["impulse"], expected.impulse)
         _close(o["foot0_velocity"], expected.other_foot_velocity)
+
+
+def test_merged_expressions_are_the_same_numbers_in_fewer_instructions(robot, states) -> None:
+    """merged() only shares repeated subexpressions: M, h and the feet's Jacobians of the
+    mirror, unmerged and merged, agree to rounding at random states; merged they take at least
+    10 % fewer instructions (681 -> 588: the mirror repeats sines, cosines and products)."""
+    import casadi as ca
+
+    from planar_biped.model.functions import merged
+    from planar_biped.model.symbolic import SymbolicModel
+
+    sym = SymbolicModel(robot.model)
+    v = ca.SX.sym("v", robot.model.nv)
+    feet = [sym.frame_position(leg.foot_frame_id)[[0, 2]] for leg in robot.legs]
+    jacobians = [ca.jacobian(foot, sym.q) for foot in feet]
+    outputs = [sym.mass_matrix(), sym.nonlinear_effects(v), *jacobians]
+    plain = ca.Function("plain", [sym.q, v], outputs)
+    shared = ca.Function("shared", [sym.q, v], merged(outputs))
+    assert shared.n_instructions() <= 0.9 * plain.n_instructions()
+    for q, qdot in states:
+        for a, b in zip(plain(q, qdot), shared(q, qdot), strict=True):
+            assert np.allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-10)
