@@ -1,6 +1,6 @@
 """C source of CasADi SX functions, each value used once written inside the expression using it.
 
-CasADi's code generator writes one local variable per instruction of an SX function (51k for
+CasADi's code generator writes one local variable per instruction of an SX function (39k for
 the stance node's Hessian). Compiled at -O0, as the kernels are (-O1 takes minutes of
 register allocation on such functions), every local is a store and a load. Here a value
 with one use (about seven in eight of them) is written inside the C expression of its user,

@@ -2,9 +2,9 @@
 
 :func:`load_kernel` turns a :class:`~planar_biped.gaits.kernel_form.NodeKernel` (the stance
 zero dynamics at one node) into the same kernel evaluated by a shared library:
-:mod:`~planar_biped.gaits.c_source` writes C for its value, Jacobian and Hessian (about
-0.9 MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0 in
-about 2 s (:func:`load_kernels`: a problem's kernels in parallel), and the library is kept in
+:mod:`~planar_biped.gaits.c_source` writes C for its value, Jacobian and Hessian (0.45-1.2
+MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0 in 1-3 s
+(:func:`load_kernels`: a problem's kernels in parallel), and the library is kept in
 the user's cache directory (``$PLANAR_BIPED_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/planar_biped``, else ``~/.cache/planar_biped``) under the sha256 of the
 package and CasADi versions, the compiler flags, the generator's version and the kernel's
@@ -41,7 +41,8 @@ from planar_biped.gaits import c_source
 from planar_biped.gaits.kernel_form import NodeKernel
 
 # -O1 would evaluate CasADi's generated Hessians 3.5x faster than -O0, but takes 16 s instead of
-# 2 s to build them; c_source's code at -O0 is 2-2.5x faster than CasADi's and builds in 2-3 s
+# 2 s to build them; c_source's code at -O0 is 2-2.5x faster than CasADi's and builds in 1-3 s
+# (at -O1 the stance node's Hessian builds in 22 s instead of 1.7 s and runs 17 % faster)
 CFLAGS = ("-shared", "-fPIC", "-O0")
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 _noticed: set[str] = set()
