@@ -8,6 +8,7 @@ exact derivatives; every output is tested against Pinocchio at random states
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterable
 from typing import Any
 
 import casadi as ca
@@ -74,7 +75,7 @@ class RobotFunctions:
         )
 
 
-def merged(outputs) -> list[ca.SX]:
+def merged(outputs: Iterable[ca.SX]) -> list[ca.SX]:
     """The expressions with their common subexpressions merged (``ca.cse``): the mirror's
     kinematics and dynamics repeat sines, cosines and inertia products, and a function of the
     merged expressions has 10-30 % fewer instructions to evaluate, differentiate and compile
