@@ -93,7 +93,7 @@ def process_figures(results: dict, repeats: int) -> None:
     # of the package in every process (0.05 s)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     new = dict(env, PLANAR_BIPED_CACHE_DIR=cache, PLANAR_BIPED_NLP="kernel")
-    old = dict(env, PLANAR_BIPED_NLP="condensed")
+    old = dict(env, PLANAR_BIPED_NLP="condensed", PLANAR_BIPED_COMPILE="0")  # nothing compiled
     try:
         first, memory = process(args, new)  # an empty cache: the kernels are built
         walls = {"new": [], "old": []}

@@ -12,6 +12,11 @@ value function itself (serialized; it determines the derivatives and their sourc
 every number of the robot (URDF masses, lengths, leg mapping), so another robot or mapping
 gets another library and an edited URDF a new one.
 
+:func:`compiled` does the same for one function: the dense check's sampling functions
+(the stance's ``unit`` and ``kappas``, the flight's ``node`` and ``pitch_rate``, 500-1200
+instructions each, 0.1 s to build), evaluated at thousands of samples per gait 2-3 times
+faster than by CasADi's virtual machine and with the same numbers bit for bit.
+
 - Written atomically (a temporary file in the cache folder, then ``os.replace``), so parallel
   sweep workers never see a half-written library; they may both build it, harmlessly.
 - Never trusted blindly: a library is used only when its sha256 matches the digest written
@@ -24,6 +29,7 @@ gets another library and an edited URDF a new one.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import shlex
@@ -68,13 +74,14 @@ def source(function: ca.Function) -> str:
         return generator.dump()
 
 
-def library_path(kernel: NodeKernel) -> Path:
-    """The cached library of a kernel (see the module docstring for the key): its value
-    function, serialized, determines its derivatives and their generated source."""
+def library_path(value: ca.Function) -> Path:
+    """The cached library of a kernel's value function, or of one function (see the module
+    docstring for the key): the value, serialized, determines a kernel's derivatives and
+    their generated source."""
     parts = [package_version(), ca.__version__, repr(CFLAGS), c_source.VERSION,
-             kernel.value.serialize()]  # fmt: skip
+             value.serialize()]  # fmt: skip
     key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
-    return cache_dir() / f"{kernel.name}-{key[:32]}.so"
+    return cache_dir() / f"{value.name()}-{key[:32]}.so"
 
 
 def _digest(path: Path) -> str:
@@ -112,14 +119,13 @@ def _run(command: list[str]) -> OSError | None:
     return None
 
 
-def _build_all(jobs: list[tuple[NodeKernel, Path]]) -> list[OSError | None]:
-    """Build each (kernel, library): every function of every kernel compiled to an object
-    of its own, one compiler process per CPU at a time, the largest first, each started as
-    soon as its source is written (on 2 CPUs walking's impact Hessian, the largest, builds
-    on one while the rest build on the other); then each kernel's objects linked and the
-    library written atomically with its digest beside it. Per job None or the compiler's
-    error."""
-    functions = sorted(((j, f) for j, (kernel, _) in enumerate(jobs) for f in kernel.functions),
+def _build_all(jobs: list[tuple[list[ca.Function], Path]]) -> list[OSError | None]:
+    """Build each (functions, library): every function compiled to an object of its own,
+    one compiler process per CPU at a time, the largest first, each started as soon as its
+    source is written (on 2 CPUs walking's impact Hessian, the largest, builds on one while
+    the rest build on the other); then each library's objects linked and the library
+    written atomically with its digest beside it. Per job None or the compiler's error."""
+    functions = sorted(((j, f) for j, (group, _) in enumerate(jobs) for f in group),
                        key=lambda jf: -jf[1].n_instructions())  # fmt: skip
     with contextlib.ExitStack() as stack:
         pool = stack.enter_context(ThreadPoolExecutor(min(_cpus(), len(functions))))
@@ -147,30 +153,50 @@ def _build_all(jobs: list[tuple[NodeKernel, Path]]) -> list[OSError | None]:
     return errors
 
 
-def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
-    """The kernel evaluated by ``library``, or None when it is missing, altered or wrong."""
+def _intact(library: Path) -> bool:
+    """The library and its digest are there, and they match."""
     digest = library.with_suffix(".sha256")
     if not (library.is_file() and digest.is_file()):
-        return None
-    if digest.read_text().strip() != _digest(library):
+        return False
+    return digest.read_text().strip() == _digest(library)
+
+
+def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
+    """The kernel evaluated by ``library``, or None when it is missing, altered or wrong."""
+    if not _intact(library):
         return None
     name = kernel.value.name()
     try:
         functions = [ca.external(f"{name}{suffix}", str(library)) for suffix in SUFFIXES]
     except RuntimeError:
         return None
-    return kernel.with_functions(functions) if _agrees(kernel, functions[0]) else None
+    return kernel.with_functions(functions) if _agrees(kernel.value, functions[0]) else None
 
 
-def _agrees(kernel: NodeKernel, value: ca.Function) -> bool:
-    """The compiled value function gives the uncompiled kernel's numbers at a test point."""
+def _load_function(function: ca.Function, library: Path) -> ca.Function | None:
+    """``function`` evaluated by ``library`` (under its input and output names), or None when
+    the library is missing, altered or wrong."""
+    if not _intact(library):
+        return None
+    try:
+        external = ca.external(function.name(), str(library))
+    except RuntimeError:
+        return None
+    if not _agrees(function, external):
+        return None
+    args = [ca.MX.sym(name, function.sparsity_in(i)) for i, name in enumerate(function.name_in())]
+    return ca.Function(function.name(), args, external.call(args), function.name_in(),
+                       function.name_out())  # fmt: skip
+
+
+def _agrees(reference: ca.Function, compiled: ca.Function) -> bool:
+    """The compiled function gives the reference's numbers at a test point."""
     rng = np.random.default_rng(0)
-    n_u, n_p, _, _ = kernel.sizes
-    u, p = rng.uniform(0.1, 0.5, n_u), rng.uniform(0.1, 0.5, n_p)
-    expected = [np.asarray(v) for v in kernel.value(u, p)]
-    got = [np.asarray(v) for v in value(u, p)]
+    args = [rng.uniform(0.1, 0.5, reference.size_in(i)) for i in range(reference.n_in())]
+    expected = [np.asarray(v) for v in reference.call(args)]
+    got = [np.asarray(v) for v in compiled.call(args)]
     return all(
-        e.shape == g.shape and np.allclose(g, e, rtol=1e-10, atol=1e-10)
+        e.shape == g.shape and np.allclose(g, e, rtol=1e-10, atol=1e-10, equal_nan=True)
         for e, g in zip(expected, got, strict=True)
     )
 
@@ -190,17 +216,40 @@ def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
     """Each kernel compiled (:func:`load_kernel`), the missing libraries built in parallel."""
     if not compiling_enabled():
         return list(kernels)
-    libraries = [library_path(k) for k in kernels]
-    loaded = [_load(k, lib) for k, lib in zip(kernels, libraries, strict=True)]
+    libraries = [library_path(k.value) for k in kernels]
+    loaded = _cached(kernels, libraries, _load, lambda kernel: kernel.functions)
+    return [got if got is not None else k for got, k in zip(loaded, kernels, strict=True)]
+
+
+def load_functions(functions: list[ca.Function]) -> list[ca.Function]:
+    """Each (SX) function compiled like the kernels, or itself as the fallback: the sampling
+    functions of a gait's dense check (the same numbers bit for bit, 2-3 times faster)."""
+    if not compiling_enabled():
+        return list(functions)
+    libraries = [library_path(f) for f in functions]
+    loaded = _cached(functions, libraries, _load_function, lambda function: [function])
+    return [got if got is not None else f for got, f in zip(loaded, functions, strict=True)]
+
+
+@functools.lru_cache(maxsize=64)
+def compiled(function: ca.Function) -> ca.Function:
+    """:func:`load_functions` of one function, once per process."""
+    return load_functions([function])[0]
+
+
+def _cached(items: list, libraries: list[Path], load, functions_of) -> list:
+    """Each item loaded from its library (``load(item, library)``, None when missing or
+    wrong); the missing ones built from ``functions_of(item)`` in parallel and loaded. None
+    where there is no working compiler or a built library fails its check (one notice)."""
+    loaded = [load(item, lib) for item, lib in zip(items, libraries, strict=True)]
     missing = [i for i, got in enumerate(loaded) if got is None]
-    errors = _build_all([(kernels[i], libraries[i]) for i in missing]) if missing else []
+    jobs = [(functions_of(items[i]), libraries[i]) for i in missing]
+    errors = _build_all(jobs) if missing else []
     for i, error in zip(missing, errors, strict=True):
         if error is not None:
             _notice(f"no working C compiler ({compiler()[0]}: {error}); using uncompiled kernels")
-            loaded[i] = kernels[i]
             continue
-        loaded[i] = _load(kernels[i], libraries[i])
+        loaded[i] = load(items[i], libraries[i])
         if loaded[i] is None:
             _notice(f"compiled kernel {libraries[i]} failed its check; using uncompiled kernels")
-            loaded[i] = kernels[i]
     return loaded

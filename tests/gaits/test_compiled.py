@@ -1,4 +1,5 @@
-"""The compiled-kernel cache: reuse across processes, rebuild on change or corruption, fallback.
+"""The compiled-kernel cache: reuse across processes, rebuild on change or corruption, fallback;
+the compiled sampling functions of the dense check.
 
 Each scenario runs the loader in fresh Python processes (a library is loaded once per process),
 with its own cache folder; what is checked is which functions a process ends up with (compiled
@@ -124,3 +125,45 @@ def test_compiling_can_be_switched_off(
     kernel = stance_kernel(StanceZeroDynamics(RobotFunctions(robot)))
     assert load_kernel(kernel) is kernel
     assert not (tmp_path / "cache").exists()
+
+
+def test_a_sampling_function_compiles_to_the_same_numbers(
+    robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The dense check's stance function, compiled into the cache: the same outputs by name,
+    bit for bit, at 40 random phases and Bézier points; a second load reuses the library."""
+    import numpy as np
+
+    from planar_biped.gaits.compiled import load_functions
+    from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
+    from planar_biped.model.functions import RobotFunctions
+
+    monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
+    monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
+    unit = StanceZeroDynamics(RobotFunctions(robot)).unit
+    (fast,) = load_functions([unit])
+    assert fast is not unit and fast.name_out() == unit.name_out()
+    (library,) = _libraries(tmp_path / "cache")
+    rng = np.random.default_rng(7)
+    n = 40
+    args = [rng.uniform(0, 1, (1, n)), rng.uniform(-0.5, 0.5, (4, 7 * n)), -0.3, 0.3]
+    for a, b in zip(unit.map(n)(*args), fast.map(n)(*args), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    before = library.stat().st_mtime_ns
+    load_functions([unit])
+    assert library.stat().st_mtime_ns == before
+
+
+def test_without_a_compiler_a_sampling_function_stays_uncompiled(
+    robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from planar_biped.gaits.compiled import load_functions
+    from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
+    from planar_biped.model.functions import RobotFunctions
+
+    monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
+    monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    kappas = StanceZeroDynamics(RobotFunctions(robot)).kappas
+    assert load_functions([kappas])[0] is kappas
+    assert _libraries(tmp_path / "cache") == []
