@@ -12,7 +12,7 @@ value function itself (serialized; it determines the derivatives and their sourc
 every number of the robot (URDF masses, lengths, leg mapping), so another robot or mapping
 gets another library and an edited URDF a new one.
 
-:func:`compiled` does the same for one function: the dense check's sampling functions
+:func:`compiled_function` does the same for one function: the dense check's sampling functions
 (the stance's ``unit`` and ``kappas``, the flight's ``node`` and ``pitch_rate``, 500-1200
 instructions each, 0.1 s to build), evaluated at thousands of samples per gait 2-3 times
 faster than by CasADi's virtual machine and with the same numbers bit for bit.
@@ -232,7 +232,7 @@ def load_functions(functions: list[ca.Function]) -> list[ca.Function]:
 
 
 @functools.lru_cache(maxsize=64)
-def compiled(function: ca.Function) -> ca.Function:
+def compiled_function(function: ca.Function) -> ca.Function:
     """:func:`load_functions` of one function, once per process."""
     return load_functions([function])[0]
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from planar_biped.gaits.compiled import compiled
+from planar_biped.gaits.compiled import compiled_function
 from planar_biped.gaits.kernel_form import NodeKernel
 from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.stance import (
@@ -186,13 +186,13 @@ def flight_samples(fz: FlightZeroDynamics, orbit: RunningOrbit, q_lo, com0, vcom
 
     grid = np.linspace(0.0, 1.0, PITCH_PHASES)
     m = len(grid)
-    rates = mapped(compiled(fz.pitch_rate), m)(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c)
-    rate = T * np.asarray(rates)
+    rates = mapped(compiled_function(fz.pitch_rate), m)
+    rate = T * np.asarray(rates(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c))
     rate = rate.ravel()  # d pitch / d s_f [rad]
     pitch_grid = q_lo[2] + cumulative_simpson(rate, 1.0 / (m - 1))
     pitch = hermite(grid, pitch_grid, rate, np.asarray(s, dtype=float))
     n = len(s)
-    out = mapped(compiled(fz.node), n)(
+    out = mapped(compiled_function(fz.node), n)(
         s[None, :],
         np.tile(alpha_f, (1, n)),
         T,

@@ -26,7 +26,7 @@ import numpy as np
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed, RobotModelError
-from planar_biped.gaits.compiled import compiled
+from planar_biped.gaits.compiled import compiled_function
 from planar_biped.gaits.kernel_form import NodeKernel, split_terms
 from planar_biped.gaits.nlp import NLP
 from planar_biped.hzd.bezier import bezier
@@ -465,7 +465,7 @@ def stance_in_time(
     t_limit = MAX_STANCE_TIMES * float(np.sqrt(leg / robot.gravity_acceleration))
     s = np.linspace(0.0, 1.0, CLOCK_PHASES)
     n = len(s)
-    k1, k2 = mapped(compiled(zd.kappas), n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
+    k1, k2 = mapped(compiled_function(zd.kappas), n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
     k1, k2 = np.asarray(k1).ravel(), np.asarray(k2).ravel()
     nothing = (
         "the stance zero dynamics of the solver's last point do not move from theta+ "
@@ -491,7 +491,7 @@ def stance_samples(
     o = {
         k: np.asarray(v)
         for k, v in named(
-            mapped(compiled(zd.unit), n), s[None, :], np.tile(alpha, (1, n)), th_p, th_m
+            mapped(compiled_function(zd.unit), n), s[None, :], np.tile(alpha, (1, n)), th_p, th_m
         ).items()
     }
     th_dot = o["kappa1"].ravel() * L
