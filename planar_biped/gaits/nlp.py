@@ -32,6 +32,11 @@ INTERRUPTED = ("NonIpopt_Exception_Thrown", "User_Requested_Stop")
 # that optimum (without it running at 1.5 m/s left it for one 1.6 % dearer).
 GUESS = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
 COLD = {"ipopt.mu_strategy": "adaptive"}
+# IPOPT's largest Hessian regularization before it turns to its restoration phase (default
+# 1e20). Of 55 running starts at 1.5-2.5 m/s (the default and 4 random guesses per speed), one
+# needed 1e5.5-1e6 in most iterations, failing at the 250-iteration cap at 28 ms each; capped at
+# 1e4 it converges in 218, and the other 54 (and 55 walking starts) take the same path
+MAX_PERTURBATION = 1e4
 WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
     "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-4,
@@ -39,6 +44,10 @@ WARM = {  # IPOPT's warm start: start near the barrier's end with the given mult
     "ipopt.warm_start_bound_push": 1e-9,
     "ipopt.warm_start_mult_bound_push": 1e-9,
     "ipopt.warm_start_slack_bound_push": 1e-9,
+    # MUMPS without its permuting scaling (MC64): near an optimum the same iterations, 10-20 %
+    # cheaper each (running's warm chains of the default sweep: 227 iterations, 1.66 instead
+    # of 2.0 s). From guesses it stays: there 4 of 55 running starts failed without it, 1 with
+    "ipopt.mumps_permuting_scaling": 0,
 }
 
 
@@ -173,9 +182,11 @@ class NLP:
         self.constrain(f"lifted {name}", variable - target, 0.0, 0.0, scale=scale)
         self._tied.append((name, target))
 
-    def lift(self, name: str, target: ca.SX, scale: float = 1.0) -> ca.SX:
-        """A variable of ``target``'s shape tied to it (:meth:`tie`)."""
-        variable = self.variable(name, *target.shape, scale=scale)
+    def lift(
+        self, name: str, target: ca.SX, scale: float = 1.0, lower=-np.inf, upper=np.inf
+    ) -> ca.SX:
+        """A variable of ``target``'s shape tied to it (:meth:`tie`), within bounds."""
+        variable = self.variable(name, *target.shape, lower, upper, scale=scale)
         self.tie(name, variable, target, scale)
         return variable
 
@@ -313,6 +324,10 @@ class NLP:
             "ipopt.constr_viol_tol": 1e-8,
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
+            # a Hessian regularization above 1e4 sends IPOPT to its restoration phase: at
+            # most random starts it never exceeds that, and one whose Hessian needs 1e5-1e6 for
+            # every step (3 factorizations an iteration) found its way there (MAX_PERTURBATION)
+            "ipopt.max_hessian_perturbation": MAX_PERTURBATION,
             "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
             **self._watch.options,
             **mode,

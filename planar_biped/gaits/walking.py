@@ -160,6 +160,8 @@ class WalkingProblem(GaitProblem):
                 height=self.swing_clearance, lift_off=False, limits=limits,
             )  # fmt: skip
         step_time = stance.duration
+        # an expression, not running's bounded variable: walking's starts never take it
+        # through zero, and as a variable the default sweep's walking took 6 % more iterations
         step_length = foot1_m[0]
         nlp.constrain("orbit integral > 0", integral / (m * g), scale=units.unit(3, 1))
         nlp.constrain("delta^2 < 1", 1 - delta**2, 1e-3)

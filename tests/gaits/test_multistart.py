@@ -86,3 +86,34 @@ def test_a_start_through_nan_leaves_no_casadi_warning(capfd: pytest.CaptureFixtu
     solution, _ = problem.solve(1.9, c_P=DEFAULT_C_P, guess=guess, max_iterations=limit)
     assert solution.status == "Invalid_Number_Detected"
     assert "WARNING" not in capfd.readouterr().err
+
+
+def test_the_running_cot_is_positive_wherever_the_variables_are_within_bounds() -> None:
+    """The cot is work / (weight x step length). With the step length an expression of the
+    variables, points within the bounds had negative ones and a cot of any sign (a random
+    start at 2.5 m/s drove it to -8 and failed at the cap). It is a variable bounded below by
+    the shortest step, so within the bounds (slacks >= 0) the cot is never negative."""
+    import casadi as ca
+
+    problem = problem_for("human_five_link", "running")
+    nlp = problem.nlp
+    cot = ca.Function("cot", [nlp.x, nlp.p], [nlp.objective])
+    lower, upper = nlp.bounds[:2]
+    rng = np.random.default_rng(3)
+    guess = problem.guess(2.0)
+    x = guess + rng.normal(0.0, 1.0, (400, guess.size)) * np.maximum(abs(guess), 0.1)
+    x = np.clip(x, lower, upper).T
+    p = [[2.0], [DEFAULT_C_P], [0.8]]
+    values = np.asarray(cot.map(400)(x, np.tile(p, (1, 400)))).ravel()
+    assert np.isfinite(values).all() and values.min() >= 0.0
+
+
+def test_a_random_running_start_at_2_5_m_s_keeps_a_positive_cot_at_every_iterate() -> None:
+    """The start that drove the cot to -8 (its step length through zero) and ran out of
+    iterations now stays positive throughout."""
+    problem = problem_for("human_five_link", "running")
+    nlp = problem.nlp
+    guess = problem.random_guess(2.5, np.random.default_rng([0, 1]))
+    nlp.solve(guess, {"speed": 2.5, "c_P": DEFAULT_C_P, "mu": 0.8}, None, 250, True)
+    objective = nlp._solver_for("guess", 250).stats()["iterations"]["obj"]
+    assert len(objective) > 10 and min(objective) > 0.0
