@@ -39,7 +39,13 @@ from planar_biped.gaits.stance import limit_checks, stance_in_time
 from planar_biped.model.robot import Robot
 from planar_biped.simulate import GaitSimulator, simulate
 from planar_biped.study.executor import Task, run_task
-from planar_biped.study.sweep import LOCK_FILE, file_names, run_sweep, verify_gait
+from planar_biped.study.sweep import (
+    LOCK_FILE,
+    file_names,
+    peak_torque,
+    run_sweep,
+    verify_gait,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 HUMAN = HUMAN_URDF.read_text(encoding="utf-8")
@@ -482,6 +488,23 @@ def test_a_reused_gait_is_verified_against_its_samples() -> None:
                 {**gait.to_dict(), "metrics": {**gait.metrics, key: gait.metrics[key] * factor}}
             )
             assert key in verify_gait(edited, robot)
+
+
+def test_the_peak_torque_of_a_file_includes_the_flights_first_instant() -> None:
+    """A file samples running's flight from its second instant on (the lift-off instant is
+    the stance's last sample), and the torque jumps there: the flight's torque at lift-off,
+    often the peak, is extrapolated from its first samples. Without it, running at 1.5 and
+    1.6 m/s disagreed with their files (u_max 534.76 against 524.56 N m) and a resumed sweep
+    recomputed them."""
+    t = np.linspace(0.0, 1.0, 11)
+    lift_off = 0.6
+    stance = np.column_stack([10.0 * t, -t, 0 * t, t])
+    flight = np.column_stack([-500.0 + 40.0 * (t - lift_off), 0 * t, 0 * t, 0 * t])
+    in_flight = t > lift_off + 1e-12
+    u = np.where(in_flight[:, None], flight, stance)
+    phase = tuple("flight" if f else "stance" for f in in_flight)
+    assert peak_torque(t, u, phase) == pytest.approx(500.0, rel=1e-12)
+    assert peak_torque(t, u, ("stance",) * len(t)) == pytest.approx(496.0, rel=1e-12)
 
 
 def test_an_edited_gait_file_is_recomputed_by_the_sweep(tmp_path: Path) -> None:

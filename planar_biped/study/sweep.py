@@ -30,6 +30,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from planar_biped.defaults import (
     DEFAULT_C_P,
     DEFAULT_MU,
@@ -114,6 +116,23 @@ def _settings_of(gait: Gait) -> ProblemSettings:
     )
 
 
+def peak_torque(t: np.ndarray, u: np.ndarray, phase) -> float:
+    """The largest |u| [N m] of sampled torques, a phase's start included.
+
+    A file samples a phase that follows another from its second instant on (running's flight
+    after lift-off: the lift-off instant is the stance's last sample). The torque jumps
+    there, and the flight's torque at that instant is often the step's peak (the legs
+    accelerate hardest), so it is extrapolated linearly from the phase's first two samples
+    (running at 1.5 m/s: 534.76 N m; the samples alone say 524.56, the optimizer 534.76).
+    """
+    peak = float(abs(u).max())
+    for i in range(1, len(t) - 1):
+        if phase[i] != phase[i - 1]:
+            back = (t[i] - t[i - 1]) / (t[i + 1] - t[i])
+            peak = max(peak, float(abs(u[i] + back * (u[i] - u[i + 1])).max()))
+    return peak
+
+
 def verify_gait(gait: Gait, robot: Robot) -> str:
     """Why a gait file's metrics disagree with its own samples ("" when they agree).
 
@@ -134,7 +153,7 @@ def verify_gait(gait: Gait, robot: Robot) -> str:
             "step_length": length,
             "cot": energy["cot"],
             "w_stat": energy["w_stat"],
-            "u_max": float(abs(u).max()),
+            "u_max": peak_torque(t, u, traj.phase),
         }
     except (ValueError, IndexError, FloatingPointError) as exc:
         return f"its samples cannot be evaluated ({exc})"
