@@ -57,12 +57,15 @@ def write_maneuvers(
     transition: dict | None,
     say: Callable[[str], None],
     executor: Executor | None = None,
+    meanwhile: Callable[[], None] = lambda: None,
 ) -> list[dict]:
     """Optimize and write both maneuvers at the speed nearest ``transition``; their summary.
 
-    With the sweep's ``executor`` both maneuvers run at once in its workers."""
+    With the sweep's ``executor`` both maneuvers run at once in its workers, and
+    ``meanwhile`` (the sweep's figures) runs here while they do."""
     speeds = [v for (g, v) in gaits if g == "walking" and ("running", v) in gaits]
     if transition is None or not speeds:
+        meanwhile()
         return []
     speed = min(speeds, key=lambda v: abs(v - transition["speed"]))
     folder = out / "transitions"
@@ -75,6 +78,7 @@ def write_maneuvers(
             say(f"optimizing the {direction} transition at {speed:.3f} m/s ...")
             job = (source.to_dict(), target.to_dict())
             pending[direction] = executor.submit(optimize_maneuver, job)
+    meanwhile()
     rows = []
     for direction, first, second in MANEUVERS:
         name = f"{direction}_{speed:.3f}.json"

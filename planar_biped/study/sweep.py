@@ -448,14 +448,19 @@ def _sweep(
         write_summary(out, points, spec, model, c_P, mu, speeds)
         if not interrupted:
             write_table(out, done_gaits, c_P)
-            if figures:
-                from planar_biped.plots import sweep_figures
 
-                sweep_figures(out, points, done_gaits, transition_point, model)
-            if maneuvers:  # in the sweep's workers, both at once
+            def draw() -> None:
+                if figures:
+                    from planar_biped.plots import sweep_figures
+
+                    sweep_figures(out, points, done_gaits, transition_point, model)
+
+            if maneuvers:  # in the sweep's workers, both at once, the figures drawn meanwhile
                 from planar_biped.study.maneuvers import write_maneuvers
 
-                write_maneuvers(out, done_gaits, transition_point, say, executor)
+                write_maneuvers(out, done_gaits, transition_point, say, executor, draw)
+            else:
+                draw()
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)
