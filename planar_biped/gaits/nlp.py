@@ -41,12 +41,17 @@ WARM = {  # IPOPT's warm start: start near the barrier's end with the given mult
     "ipopt.mu_strategy": "adaptive",
     "ipopt.mu_init": 1e-4,
     "ipopt.warm_start_init_point": "yes",
+    # the point kept within 1e-9 of its bounds, the bound multipliers pushed to 1e-6: the
+    # default sweep's warm chains take 132 instead of 302 iterations (walking) and 251
+    # instead of 408 (running); which of two local optima 0.02-0.03 % apart a chain reaches
+    # moves (running 1.6 m/s cheaper, 2.1 m/s dearer). The point pushed to 1e-6 as well:
+    # 3 running points dearer, and from 2.1 m/s the warm solve at 2 takes 28, not 15
     "ipopt.warm_start_bound_push": 1e-9,
-    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
     "ipopt.warm_start_slack_bound_push": 1e-9,
     # MUMPS without its permuting scaling (MC64): near an optimum the same iterations, 10-20 %
-    # cheaper each (running's warm chains of the default sweep: 227 iterations, 1.66 instead
-    # of 2.0 s). From guesses it stays: there 4 of 55 running starts failed without it, 1 with
+    # cheaper each (running's warm chains of the default sweep: 1.66 instead of 2.0 s). From
+    # guesses it stays: there 4 of 55 running starts failed without it, 0 with
     "ipopt.mumps_permuting_scaling": 0,
 }
 
