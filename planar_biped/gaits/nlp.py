@@ -329,9 +329,6 @@ class NLP:
             "ipopt.constr_viol_tol": 1e-8,
             "ipopt.acceptable_tol": 1e-6,
             "ipopt.acceptable_iter": 10,
-            # a Hessian regularization above 1e4 sends IPOPT to its restoration phase: at
-            # most random starts it never exceeds that, and one whose Hessian needs 1e5-1e6 for
-            # every step (3 factorizations an iteration) found its way there (MAX_PERTURBATION)
             "ipopt.max_hessian_perturbation": MAX_PERTURBATION,
             "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
             **self._watch.options,

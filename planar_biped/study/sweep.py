@@ -26,7 +26,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -116,14 +116,14 @@ def _settings_of(gait: Gait) -> ProblemSettings:
     )
 
 
-def peak_torque(t: np.ndarray, u: np.ndarray, phase) -> float:
+def peak_torque(t: np.ndarray, u: np.ndarray, phase: Sequence[str]) -> float:
     """The largest |u| [N m] of sampled torques, a phase's start included.
 
     A file samples a phase that follows another from its second instant on (running's flight
     after lift-off: the lift-off instant is the stance's last sample). The torque jumps
     there, and the flight's torque at that instant is often the step's peak (the legs
     accelerate hardest), so it is extrapolated linearly from the phase's first two samples
-    (running at 1.5 m/s: 534.76 N m; the samples alone say 524.56, the optimizer 534.76).
+    (running at 1.5 m/s: 534.76 N m, as the optimizer's dense samples; the file's alone: 524.56).
     """
     peak = float(abs(u).max())
     for i in range(1, len(t) - 1):
