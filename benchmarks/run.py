@@ -212,7 +212,7 @@ def baseline(budget: float) -> None:
     print(f"baseline_fd_slsqp_walking: {wall:.3g} s, {iterations[0]} iterations, {state}")
 
 
-def sweep_figures(results: dict, name: str = "sweep_2_jobs", extra: tuple = ()) -> None:
+def sweep_figures(results: dict, name: str = "sweep_2_jobs", extra: tuple[str, ...] = ()) -> None:
     """The default sweep with 2 jobs (and the CLI options ``extra``) as a user runs it (fresh
     processes), new and previous, and how far the two sweeps' metrics are apart (the same
     optimum: <= 1e-6)."""
