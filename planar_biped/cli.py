@@ -80,8 +80,9 @@ def _robot_override(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _starts_option(p: argparse.ArgumentParser, default: int) -> None:
-    """--starts N: multi-start (seeded random initial guesses; the cheapest converged kept)."""
+def _starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False) -> None:
+    """--starts N: multi-start (seeded random initial guesses; the cheapest converged kept);
+    a sweep's continuations from both sides of each speed come on top of them."""
 
     def positive(text: str) -> int:
         try:
@@ -97,7 +98,11 @@ def _starts_option(p: argparse.ArgumentParser, default: int) -> None:
         type=positive,
         default=default,
         metavar="N",
-        help=f"initial guesses per speed; the cheapest converged gait is kept (default {default})",
+        help=(
+            "initial guesses per speed"
+            + (" (the first: the continuations from both sides)" if sweep else "")
+            + f"; the cheapest converged gait is kept (default {default})"
+        ),
     )
 
 
@@ -174,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also solve every speed from the default guess and keep the cheaper gait",
     )
-    _starts_option(p, SWEEP_STARTS)
+    _starts_option(p, SWEEP_STARTS, sweep=True)
     p.set_defaults(run=study_commands.sweep)
 
     p = add("calibrate", help="the c_P at which walking at 2 m/s matches Table 1")
@@ -207,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster")
-    _starts_option(p, SWEEP_STARTS)
+    _starts_option(p, SWEEP_STARTS, sweep=True)
     p.set_defaults(run=study_commands.fidelity)
 
     p = add(

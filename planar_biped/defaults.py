@@ -19,7 +19,7 @@ DEFAULT_NODES = 30  # Gauss-Legendre nodes of the stance quadrature
 FLIGHT_DEGREE = 3  # Bézier degree of the joints in flight (running)
 FLIGHT_NODES = 12  # Gauss-Legendre nodes of the flight quadrature
 DEFAULT_ROBOT = "human_five_link"
-SWEEP_STARTS = 3  # multi-start initial guesses per sweep point (the continuation is one of them)
+SWEEP_STARTS = 1  # seeded initial guesses per sweep point besides the two continuations through it
 # IPOPT iterations a random start gets: one still unconverged then counts as a start that did
 # not converge (converging random starts of the human took 33-330 iterations, 95 % under 230;
 # a failing one used to run all 1000, at 20-70 ms each where the Hessian is indefinite)

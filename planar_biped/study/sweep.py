@@ -1,8 +1,9 @@
 """The walk-to-run transition study: optimal gaits over a speed range, and where they cross.
 
-Each gait is continued in speed from a seed near the middle of the range outward, every point
-warm-started from its converged neighbour, the optimizations run by an
-:class:`~planar_biped.study.executor.Executor`. Every finished point is written at once
+Each gait is continued in speed along chains that reach every speed from both sides (outward
+from a seed near the middle of the range, and inward from each end; every solve warm-started
+from its chain's previous one), the cheaper of a speed's solves kept, the optimizations run by
+an :class:`~planar_biped.study.executor.Executor`. Every finished point is written at once
 (atomically) to ``DIR/gaits/`` and the summary ``DIR/sweep.json`` / ``DIR/sweep.csv``
 rewritten, so an interrupted sweep keeps all finished work and a sweep started again over the
 same DIR reuses every converged gait of the same robot, gait, speed and c_P without
@@ -19,6 +20,7 @@ three decimals would merge get names with as many digits as tell them apart.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import json
 import math
@@ -264,13 +266,37 @@ def _locked(out: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _continuation_order(speeds: list[float]) -> tuple[float, list[list[float]]]:
-    """The seed speed (middle of the range) and the chains outward from it."""
+@dataclasses.dataclass
+class _Chain:
+    """A continuation in speed: each speed warm-started from the chain's previous solve.
+
+    ``speeds`` are those left, in order; ``warm`` its last converged gait (file contents;
+    None: the first speed is solved from the default guess, or, with ``after`` set, from
+    the first solve of chain ``after``: the seed's)."""
+
+    speeds: list[float]
+    warm: dict | None = None
+    after: int | None = None
+
+
+def _continuation_chains(speeds: list[float]) -> list[_Chain]:
+    """Two continuations through every speed, one from each side (the seed: three).
+
+    Outward from the seed (the speed nearest the middle of the range, solved from the default
+    guess) up to the fastest and down to the slowest; inward from each end of the range
+    (solved there from the default guess) to the seed. A chain can settle in a local optimum
+    that a chain coming from the other side does not (running at 2.3 m/s reached from below
+    is 0.09 % dearer than from above, walking at 2.5 m/s 0.23 %), and the cheaper of the two
+    is kept. Chains 1.. wait only for the solve that warms their first speed."""
     middle = 0.5 * (speeds[0] + speeds[-1])
-    seed = min(speeds, key=lambda v: (abs(v - middle), v))
-    up = [v for v in speeds if v > seed]
-    down = sorted((v for v in speeds if v < seed), reverse=True)
-    return seed, [c for c in (up, down) if c]
+    seed = speeds.index(min(speeds, key=lambda v: (abs(v - middle), v)))
+    below, above = speeds[:seed], speeds[seed + 1 :]
+    chains = [_Chain(speeds[seed : seed + 1] + above)]
+    if below:
+        chains += [_Chain(below[::-1], after=0), _Chain([*below, speeds[seed]])]
+    if above:
+        chains.append(_Chain([*above[::-1], speeds[seed]]))
+    return chains
 
 
 def run_sweep(
@@ -293,9 +319,9 @@ def run_sweep(
     """Run (or resume) the sweep into ``directory``; see the module docstring.
 
     ``cold_starts``: every point is also solved from the default initial guess and the
-    cheaper converged gait kept (continuation can settle in a slightly worse local optimum;
-    about twice the work). ``starts``: initial guesses per point (the warm start and
-    ``starts - 1`` seeded random ones; the cheapest converged gait is kept). ``settings``:
+    cheapest converged gait kept. ``starts``: initial guesses per point besides the chains
+    through it (:func:`_continuation_chains`): ``starts - 1`` seeded random ones; the
+    cheapest converged gait is kept. ``settings``:
     the NLP's discretization and design bounds (a fidelity-study variant). ``maneuvers``:
     also optimize the walk -> run and run -> walk transition steps at the speed nearest the
     crossing (:mod:`planar_biped.study.maneuvers`).
@@ -380,33 +406,48 @@ def _sweep(
         write_summary(out, points, spec, model, c_P, mu, speeds)
 
     executor = Executor(jobs, scheduler)
-    seed, chains = _continuation_order(speeds)
-    order = {g: [list(c) for c in chains] for g in gaits}
-    # a point's starts run as tasks of their own, so the workers share its random starts
-    pending: dict[Any, tuple[Task, int]] = {}  # future -> (the point's task, start)
-    parts: dict[tuple[str, float], list] = {}  # a point's results by start (None: running)
-    chain_of: dict[tuple[str, float], int | None] = {}
-    busy: set[tuple[str, int]] = set()
+    chains = {g: _continuation_chains(speeds) for g in gaits}
+    # every solve of a point (one per chain through it, and its random starts) is a task of
+    # its own; the point is merged and written when the last one is in
+    pending: dict[Any, tuple[str, float, int | None, int]] = {}  # future -> (gait, v, chain, slot)
+    parts: dict[tuple[str, float], dict[int, dict]] = {}  # a point's results by slot
+    # a point's slots: its chains' solves in chain order, then its random starts (the order
+    # of the merge, whichever finishes first)
+    through = {g: {v: [i for i, c in enumerate(chains[g]) if v in c.speeds] for v in speeds}
+               for g in gaits}  # fmt: skip
+    slots = {g: {v: len(through[g][v]) for v in speeds} for g in gaits}
 
-    def submit(g: str, v: float, chain: int | None) -> None:
-        done = [u for u in speeds if (g, u) in done_gaits]
-        warm = done_gaits[(g, min(done, key=lambda u: abs(u - v)))] if done else None
-        task = Task(
-            g, v, spec, c_P, mu, warm.to_dict() if warm else None, cold_starts, starts, settings
-        )
-        parts[(g, v)], chain_of[(g, v)] = [None] * starts, chain
-        for k in range(starts):
-            pending[executor.submit(run_task, task.part(k))] = (task, k)
-        if chain is not None:
-            busy.add((g, chain))
+    def task_of(g: str, v: float, warm: dict | None = None) -> Task:
+        return Task(g, v, spec, c_P, mu, warm, cold_starts, starts, settings)
 
-    def advance(g: str) -> None:
-        """Each idle chain of a gait takes its next speed, warm from the nearest done one."""
-        for i, chain in enumerate(order[g]):
-            while chain and (g, chain[0]) in done_gaits:
-                chain.pop(0)
-            if chain and (g, i) not in busy:
-                submit(g, chain.pop(0), i)
+    def advance(g: str, i: int) -> None:
+        """Chain i of gait g submits its next speed, passing over the finished points (their
+        gait warms the next speed); a point's random starts go with its first solve."""
+        chain = chains[g][i]
+        while chain.speeds:
+            v = chain.speeds.pop(0)
+            slot = through[g][v].index(i)
+            if (g, v) in done_gaits and (g, v) not in parts:  # reused: no solve
+                chain.warm = done_gaits[(g, v)].to_dict()
+                _start_followers(g, i)
+                continue
+            task = task_of(g, v, chain.warm)
+            # the default guess gives the same solve at every slot: with --cold-starts once
+            part = dataclasses.replace(task.part(0), also_cold=cold_starts and slot == 0)
+            pending[executor.submit(run_task, part)] = (g, v, i, slot)
+            if (g, v) not in parts:
+                parts[(g, v)] = {}
+                for k in range(1, starts):
+                    future = executor.submit(run_task, task.part(k))
+                    pending[future] = (g, v, None, slots[g][v] + k - 1)
+            return
+
+    def _start_followers(g: str, i: int) -> None:
+        """The chains that start from chain i's first solve, once it is in."""
+        for j, follower in enumerate(chains[g]):
+            if follower.after == i:
+                follower.after, follower.warm = None, chains[g][i].warm
+                advance(g, j)
 
     interrupted, signum = False, signal.SIGINT
     previous = signal.getsignal(signal.SIGTERM)
@@ -414,28 +455,31 @@ def _sweep(
         signal.signal(signal.SIGTERM, raise_interrupt)
     try:
         for g in gaits:
-            if (g, seed) in done_gaits:
-                advance(g)
-            else:
-                submit(g, seed, None)
+            for i, chain in enumerate(chains[g]):
+                if chain.after is None:
+                    advance(g, i)
         started, finished = time.perf_counter(), reused
         while pending:
             for future in executor.wait_any(list(pending)):
-                task, k = pending.pop(future)
-                results = parts[(task.gait, task.speed)]
-                results[k] = future.result()
-                if any(r is None for r in results):
+                g, v, i, slot = pending.pop(future)
+                parts[(g, v)][slot] = future.result()
+                if i is not None:
+                    start = parts[(g, v)][slot].get("start") or {}
+                    gait = start.get("gait")
+                    if gait is not None and gait.get("converged"):
+                        chains[g][i].warm = gait
+                    _start_followers(g, i)
+                    advance(g, i)
+                if len(parts[(g, v)]) < slots[g][v] + starts - 1:
                     continue
-                del parts[(task.gait, task.speed)]
-                chain = chain_of.pop((task.gait, task.speed))
+                solved = parts.pop((g, v))
+                results = [solved[k] for k in range(slots[g][v] + starts - 1)]
+                task = task_of(g, v)
                 result = merge_starts(task, results)
                 record(task, result)
                 finished += 1
                 computed += 1
                 say(_progress_line(finished, total, task, result, by_key, started))
-                if chain is not None:
-                    busy.discard((task.gait, chain))
-                advance(task.gait)
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)

@@ -1,7 +1,7 @@
 """Multi-start: reproducible, recorded honestly, and enough for the sweep's default.
 
-The sweep's default number of starts must leave nothing to find: twice as many starts give no
-cheaper gait (checked at two speeds, walking and running).
+That the sweep's default leaves nothing for more starts to find is tested with the sweep
+(tests/study/test_sweep.py).
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planar_biped.defaults import DEFAULT_C_P, RANDOM_START_ITERATIONS, SWEEP_STARTS
+from planar_biped.defaults import DEFAULT_C_P, RANDOM_START_ITERATIONS
 from planar_biped.errors import BadInput
-from planar_biped.gaits.optimize import BEST_WITHIN, optimize_gait, problem_for
+from planar_biped.gaits.optimize import optimize_gait, problem_for
 
 
 def test_multi_start_is_recorded_and_reproducible() -> None:
@@ -45,15 +45,6 @@ def test_a_points_starts_run_apart_give_the_multi_start_gait() -> None:
 def test_bad_number_of_starts_is_refused() -> None:
     with pytest.raises(BadInput, match="starts"):
         optimize_gait("walking", 1.8, starts=0)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize(("gait", "speed"), [("walking", 1.8), ("running", 2.2)])
-def test_twice_the_default_starts_find_no_cheaper_gait(gait: str, speed: float) -> None:
-    """2 x SWEEP_STARTS starts improve the cot by less than 0.1 % over SWEEP_STARTS."""
-    default = optimize_gait(gait, speed, starts=SWEEP_STARTS)
-    more = optimize_gait(gait, speed, starts=2 * SWEEP_STARTS)
-    assert more.metrics["cot"] >= default.metrics["cot"] * (1 - BEST_WITHIN)
 
 
 def test_random_starts_get_a_bounded_number_of_iterations(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,7 +1,9 @@
-"""The sweep: speed parsing, the transition, resumption, interruption and Dask execution."""
+"""The sweep: speed parsing, the continuations, the transition, resumption, interruption and
+Dask execution."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -15,7 +17,7 @@ import pytest
 from planar_biped.errors import BadInput
 from planar_biped.gait import load_gait
 from planar_biped.study.results import Point, transition
-from planar_biped.study.sweep import parse_speeds, run_sweep
+from planar_biped.study.sweep import _continuation_chains, parse_speeds, run_sweep
 
 
 def test_parse_speeds_range_is_inclusive() -> None:
@@ -34,6 +36,54 @@ def test_parse_speeds_rejects_malformed_ranges(text: str) -> None:
 
 def _points(gait: str, cots: dict[float, float]) -> list[Point]:
     return [Point(gait, v, converged=True, metrics={"cot": c}) for v, c in cots.items()]
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 4, 11])
+def test_every_speed_is_reached_from_both_sides(count: int) -> None:
+    """Each chain steps between neighbouring speeds; every speed but the seed is solved by two
+    chains, one arriving from each side (the range's ends: from the default guess), the seed
+    by three (the default guess, and one chain from each end)."""
+    speeds = [round(1.5 + 0.1 * k, 1) for k in range(count)]
+    chains = _continuation_chains(speeds)
+    seed = chains[0].speeds[0]
+    for chain in chains:
+        index = [speeds.index(v) for v in chain.speeds]
+        steps = [b - a for a, b in itertools.pairwise(index)]
+        assert len(set(steps)) <= 1 and set(steps) <= {-1, 1}
+    for v in speeds:
+        arrivals = []
+        for chain in chains:
+            if v not in chain.speeds:
+                continue
+            k = chain.speeds.index(v)
+            before = chain.speeds[k - 1] if k else (seed if chain.after == 0 else None)
+            arrivals.append("cold" if before is None else "below" if before < v else "above")
+        if v == seed:  # and from each side that has speeds
+            expected = {"cold"} | ({"below"} if v > speeds[0] else set())
+            expected |= {"above"} if v < speeds[-1] else set()
+        else:  # from both sides, an end of the range from the default guess instead
+            ends = {speeds[0]: "below", speeds[-1]: "above"}
+            expected = {"below", "above", "cold"} - ({ends[v]} if v in ends else {"cold"})
+        assert sorted(arrivals) == sorted(expected), (v, arrivals)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("gait", "speeds"), [("walking", "2.3:2.5:0.1"), ("running", "2.2:2.4:0.1")]
+)
+def test_a_random_start_at_every_point_finds_no_cheaper_gait(
+    tmp_path: Path, gait: str, speeds: str
+) -> None:
+    """The default sweep leaves nothing to find: with one more (random) start per point no gait
+    is cheaper by 0.1 % (where the continuation from one side alone settled 0.2 % dearer)."""
+    options = {"speeds": parse_speeds(speeds), "gaits": [gait], "figures": False,
+               "maneuvers": False, "progress": lambda _: None}  # fmt: skip
+    default = run_sweep(tmp_path / "default", **options)
+    more = run_sweep(tmp_path / "more", **options, starts=2)
+    for a, b in zip(default.points[gait], more.points[gait], strict=True):
+        assert a.converged and b.converged
+        assert a.starts["starts"] in (2, 3) and b.starts["starts"] == a.starts["starts"] + 1
+        assert b.metrics["cot"] >= a.metrics["cot"] * (1 - 1e-3), a.speed
 
 
 def test_transition_is_the_interpolated_crossing() -> None:
