@@ -13,9 +13,9 @@ condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
 - ``walking_solve_cold`` / ``_warm``, ``running_solve_cold`` / ``_warm``: IPOPT at 2 m/s from
   the default guess, and from the 2.1 m/s solution with its multipliers (the NLP and its IPOPT
   instance built beforehand; median of 3, 1 with --quick);
-- ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, default starts, maneuvers) with 2
-  jobs, a fresh process (skipped with --quick); ``sweep_2_jobs_one_start``: the same with
-  ``--starts 1`` (the continuation alone, no random starts: the sweep issue 14 first timed);
+- ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, each speed continued from both
+  sides, the two maneuvers and the figures) with 2 jobs, a fresh process (skipped with
+  --quick);
 - ``transition_*``: ``planar-biped transition`` at 2 m/s between the default walking and
   running gaits, each direction in 1 and 2 steps, a fresh process each, and its cot (skipped
   with --quick);
@@ -212,16 +212,16 @@ def baseline(budget: float) -> None:
     print(f"baseline_fd_slsqp_walking: {wall:.3g} s, {iterations[0]} iterations, {state}")
 
 
-def sweep_figures(results: dict, name: str = "sweep_2_jobs", extra: tuple[str, ...] = ()) -> None:
-    """The default sweep with 2 jobs (and the CLI options ``extra``) as a user runs it (fresh
-    processes), new and previous, and how far the two sweeps' metrics are apart (the same
-    optimum: <= 1e-6)."""
+def sweep_figures(results: dict) -> None:
+    """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous,
+    and how far the two sweeps' metrics are apart (the same optimum: <= 1e-6)."""
+    name = "sweep_2_jobs"
     times, points = {}, {}
     for kind, form in (("new", "kernel"), ("old", "condensed")):
         folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
         env = dict(os.environ, PLANAR_BIPED_NLP=form)
         command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out", folder,
-                   "--jobs", "2", *extra]  # fmt: skip
+                   "--jobs", "2"]  # fmt: skip
         try:
             done, times[kind] = _timed(
                 lambda c=command, e=env: subprocess.run(c, capture_output=True, text=True, env=e)
@@ -312,7 +312,6 @@ def main(argv: list[str] | None = None) -> int:
     baseline(budget=3.0 if args.quick else 60.0)
     if not args.quick:
         sweep_figures(results)
-        sweep_figures(results, "sweep_2_jobs_one_start", ("--starts", "1"))
         transition_figures()
     print(f"benchmark_wall: {time.perf_counter() - start:.3g} s")
     met = [k for k in TARGETS if k in results and results[k] <= TARGETS[k]]
