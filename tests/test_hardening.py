@@ -680,6 +680,29 @@ def _non_atomic_writes(source: str) -> list[str]:
     return found
 
 
+def test_an_interrupt_as_the_temporary_file_is_made_leaves_nothing_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C the instant mkstemp has made the temporary file (the sweep's interruption test
+    once found one left there): the file is removed and the target untouched."""
+    from planar_biped.files import atomic_write_text
+
+    target = tmp_path / "sweep.csv"
+    target.write_text("old")
+    make = tempfile.mkstemp
+
+    def interrupted(*args: Any, **kwargs: Any) -> tuple[int, str]:
+        made = make(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGINT)  # Python raises it at its next instruction
+        return made
+
+    monkeypatch.setattr(tempfile, "mkstemp", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write_text(target, "new")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv"]
+    assert target.read_text() == "old"
+
+
 def test_every_output_file_is_written_atomically() -> None:
     """No module but planar_biped/files.py writes a file itself (temporary file + rename)."""
     offenders = {
