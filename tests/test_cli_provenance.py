@@ -94,7 +94,8 @@ def test_debug_after_the_subcommand_shows_the_traceback(
         ("--speeds", "default 1.5:2.5:0.1"),
         ("--gaits", "default walking,running"),
         ("--jobs", "default 1"),
-        ("--starts", "default 3"),
+        ("--starts", "from both sides"),
+        ("--starts", "(default 1)"),
         ("--out", "default sweep_out"),
     ],
 )
