@@ -214,33 +214,40 @@ def baseline(budget: float) -> None:
 
 def sweep_figures(results: dict) -> None:
     """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous,
-    and how far the two sweeps' metrics are apart (the same optimum: <= 1e-6)."""
+    and how far the two sweeps' metrics are apart (the same optimum: <= 1e-6; where they are
+    not, the cot of the new form's gait over the previous form's)."""
     name = "sweep_2_jobs"
-    times, points = {}, {}
-    for kind, form in (("new", "kernel"), ("old", "condensed")):
-        folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
-        env = dict(os.environ, PLANAR_BIPED_NLP=form)
-        command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out", folder,
-                   "--jobs", "2"]  # fmt: skip
-        try:
+    times, points, folders = {}, {}, {}
+    try:
+        for kind, form in (("new", "kernel"), ("old", "condensed")):
+            folders[kind] = tempfile.mkdtemp(prefix="planar_biped_bench_")
+            env = dict(os.environ, PLANAR_BIPED_NLP=form)
+            command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out",
+                       folders[kind], "--jobs", "2"]  # fmt: skip
             done, times[kind] = _timed(
                 lambda c=command, e=env: subprocess.run(c, capture_output=True, text=True, env=e)
             )
-            points[kind] = _sweep_points(folder)
-        finally:
+            points[kind] = _sweep_points(folders[kind])
+            if done.returncode != 0:  # a sweep with a failed point: its time is still reported
+                last = (done.stderr.strip().splitlines() or ["?"])[-1]
+                print(f"{name} ({kind}): exit status {done.returncode}: {last}")
+        results[name] = times["new"]
+        report(name, times["new"], times["old"])
+        common = sorted(set(points["new"]) & set(points["old"]))
+        differences = {key: _difference(points["new"][key], points["old"][key]) for key in common}
+        worst = sorted(differences.items(), key=lambda kv: -kv[1])[:3]
+        within = sum(d <= 1e-6 for d in differences.values())
+        largest = ", ".join(f"{g} {v:g} m/s {d:.2g}" for (g, v), d in worst)
+        print(f"{name}_metrics_vs_previous: {within}/{len(common)} points within 1e-6 (cot, "
+              f"step, u_max); largest: {largest}")  # fmt: skip
+        ratio = {key: points["new"][key]["cot"] / points["old"][key]["cot"] - 1 for key in common}
+        apart = [f"{g} {v:g} m/s {ratio[(g, v)]:+.2g}" for (g, v), d in differences.items()
+                 if d > 1e-6]  # fmt: skip
+        if apart:  # local optima: which one a continuation settles in depends on rounding
+            print(f"{name}_cot_new_over_previous_where_apart: " + ", ".join(apart))
+    finally:
+        for folder in folders.values():
             shutil.rmtree(folder, ignore_errors=True)
-        if done.returncode != 0:  # a sweep with a failed point: its time is still reported
-            last = (done.stderr.strip().splitlines() or ["?"])[-1]
-            print(f"{name} ({kind}): exit status {done.returncode}: {last}")
-    results[name] = times["new"]
-    report(name, times["new"], times["old"])
-    common = sorted(set(points["new"]) & set(points["old"]))
-    differences = {key: _difference(points["new"][key], points["old"][key]) for key in common}
-    worst = sorted(differences.items(), key=lambda kv: -kv[1])[:3]
-    within = sum(d <= 1e-6 for d in differences.values())
-    largest = ", ".join(f"{g} {v:g} m/s {d:.2g}" for (g, v), d in worst)
-    print(f"{name}_metrics_vs_previous: {within}/{len(common)} points within 1e-6 (cot, step, "
-          f"u_max); largest: {largest}")  # fmt: skip
 
 
 def transition_figures() -> None:
