@@ -226,3 +226,22 @@ def test_kernel_and_condensed_transitions_are_one_problem() -> None:
     assert condensed.converged and kernel.converged
     assert kernel.objective == pytest.approx(condensed.objective, rel=1e-9)
     assert kernel.iterations < condensed.iterations / 2  # it starts at the optimum
+
+
+def test_the_orbit_guess_is_solved_as_a_constructed_start(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The coarse solve starts from the guess built from the two orbits: IPOPT's options for a
+    constructed start (GUESS); the fine solve from the coarse solution: a solution's point."""
+    from planar_biped.gaits.nlp import NLP
+
+    runs: list[bool] = []
+    solve = NLP.solve
+
+    def recording(self, guess, params, multipliers=None, max_iterations=None, guessed=False):
+        runs.append(guessed)
+        return solve(self, guess, params, multipliers, max_iterations, guessed)
+
+    monkeypatch.setattr(NLP, "solve", recording)
+    source, target = optimal_gait("running", 2.0), optimal_gait("walking", 2.0)
+    runs.clear()  # the gaits' own solves, when they were not cached yet
+    sequence = optimize_transition(source, target, steps=1)
+    assert sequence.converged and runs[:2] == [True, False]

@@ -464,8 +464,14 @@ class TransitionProblem:
         self, source: Gait, target: Gait, *, c_P: float, mu: float, start: dict | None = None
     ) -> tuple[Solution, dict]:
         """Run IPOPT from :meth:`guess` or from the named values ``start`` (the solution of
-        a coarser problem); returns the raw solution and the named outputs at its point."""
+        a coarser problem); returns the raw solution and the named outputs at its point.
+
+        The guess from the two orbits is a constructed start, solved with IPOPT's options for
+        one (:data:`~planar_biped.gaits.nlp.GUESS`, as the gaits' default guesses): at 1.8
+        and 2 m/s, in 1 and 2 steps, both directions, to the same sequences (cot within
+        1e-8) in 23-55 instead of 41-359 iterations. A coarser solution is a solution's point
+        (:data:`~planar_biped.gaits.nlp.COLD`)."""
         params = {**Boundary.between(source, target).values(), "c_P": c_P, "mu": mu}
         x0 = self.guess(source, target, params) if start is None else self.with_slack(start, params)
-        solution = self.nlp.solve(x0, params)
+        solution = self.nlp.solve(x0, params, guessed=start is None)
         return solution, self.output_values(solution.x, params)
