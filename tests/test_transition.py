@@ -229,8 +229,9 @@ def test_kernel_and_condensed_transitions_are_one_problem() -> None:
 
 
 def test_the_orbit_guess_is_solved_as_a_constructed_start(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The coarse solve starts from the guess built from the two orbits: IPOPT's options for a
-    constructed start (GUESS); the fine solve from the coarse solution: a solution's point."""
+    """The transition is solved from the guess built from the two orbits with IPOPT's options
+    for a constructed start (GUESS), on the fine quadrature at once (the coarse quadrature is
+    the fallback of a failed solve)."""
     from planar_biped.gaits.nlp import NLP
 
     runs: list[bool] = []
@@ -244,4 +245,4 @@ def test_the_orbit_guess_is_solved_as_a_constructed_start(monkeypatch: pytest.Mo
     source, target = optimal_gait("running", 2.0), optimal_gait("walking", 2.0)
     runs.clear()  # the gaits' own solves, when they were not cached yet
     sequence = optimize_transition(source, target, steps=1)
-    assert sequence.converged and runs[:2] == [True, False]
+    assert sequence.converged and runs == [True]

@@ -1,20 +1,26 @@
 """The walk-run transition: ``optimize_transition`` from a gait to a gait (issue 17).
 
 The problem is :class:`~planar_biped.gaits.transition_problem.TransitionProblem` (the steps, their
-HZD boundary conditions and cost); it is solved first with the periodic gaits' quadrature,
-then refined on a finer one, and the result sampled and checked densely
+HZD boundary conditions and cost); it is solved on its fine quadrature from the guess built
+from the two orbits, and when that fails first on the periodic gaits' quadrature and then
+refined from there; the result is sampled and checked densely
 (:mod:`planar_biped.gaits.transition_sampling`). A transition is reported converged only when IPOPT
 converged, the dense checks passed and the samples meet both orbits.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import Gait
 from planar_biped.model.robot import Robot
 from planar_biped.sequence import Sequence
 
-_PROBLEMS: dict[tuple, tuple] = {}  # (coarse, fine) TransitionProblem per robot and kind
+if TYPE_CHECKING:  # CasADi only when a transition is optimized
+    from planar_biped.gaits.transition_problem import TransitionProblem
+
+_PROBLEMS: dict[tuple, TransitionProblem] = {}  # per robot, kind, steps and quadrature
 
 
 def check_pair(source: Gait, target: Gait) -> str:
@@ -56,7 +62,8 @@ def optimize_transition(
     transition misses the orbits by more than its tolerance.
     """
     from planar_biped.gait import robot_of  # CasADi only when a transition is optimized
-    from planar_biped.gaits.transition_problem import COARSE_NODES, NODES, TransitionProblem
+    from planar_biped.gaits.transition_problem import COARSE_NODES, NODES
+    from planar_biped.gaits.transition_problem import TransitionProblem as Problem
     from planar_biped.gaits.transition_sampling import sample_transition
     from planar_biped.model.functions import RobotFunctions
 
@@ -73,18 +80,21 @@ def optimize_transition(
     direction = check_pair(source, target)
     robot = robot or robot_of(source)
     key = (str(robot.urdf_path), robot.urdf_sha256, tuple(robot.joint_names), direction, steps)
-    if key not in _PROBLEMS:  # the periodic gaits' quadrature first, then the finer one
-        functions = RobotFunctions(robot)
-        _PROBLEMS[key] = tuple(
-            TransitionProblem(robot, direction, steps, nodes=n, functions=functions)
-            for n in (COARSE_NODES, NODES)
-        )
-    coarse, problem = _PROBLEMS[key]
-    physics = {"c_P": source.c_P, "mu": source.mu}
-    first, _ = coarse.solve(source, target, **physics)
-    solution, out = problem.solve(source, target, **physics, start=first.values)
-    if not solution.converged:  # the fine problem from the orbit guess too
-        retry, retry_out = problem.solve(source, target, **physics)
+
+    def problem_of(nodes: int) -> TransitionProblem:
+        if (*key, nodes) not in _PROBLEMS:
+            _PROBLEMS[(*key, nodes)] = Problem(
+                robot, direction, steps, nodes=nodes, functions=RobotFunctions(robot)
+            )
+        return _PROBLEMS[(*key, nodes)]
+
+    problem, physics = problem_of(NODES), {"c_P": source.c_P, "mu": source.mu}
+    # from the orbit guess (at 1.8 and 2 m/s, 1 and 2 steps, both directions: the sequences
+    # of the coarse-then-fine path to 1e-8 in cot, in 0.3-2.4 instead of 0.3-3.9 s)
+    solution, out = problem.solve(source, target, **physics)
+    if not solution.converged:  # the periodic gaits' quadrature first, then refined
+        first, _ = problem_of(COARSE_NODES).solve(source, target, **physics)
+        retry, retry_out = problem.solve(source, target, **physics, start=first.values)
         if retry.converged or retry.max_violation < solution.max_violation:
             solution, out = retry, retry_out
     sequence = sample_transition(problem, source, target, solution, out, command=command)

@@ -89,7 +89,7 @@ DIRECTIONS = ("walk_to_run", "run_to_walk")
 # stance can carry a double-humped normal force whose friction cone, enforced at the nodes,
 # must hold between them too (the dense check); 30 nodes left a 0.004 m g violation at 2 m/s.
 NODES = 48
-COARSE_NODES = DEFAULT_NODES  # the periodic gaits' quadrature: the first solve, then refined
+COARSE_NODES = DEFAULT_NODES  # the periodic gaits' quadrature: a failed solve's second try
 MIN_SPAN = 0.05  # [rad] shortest stance sweep theta- - theta+ of a transition step
 STEP_KIND = {"walk_to_run": "running", "run_to_walk": "walking"}
 
@@ -467,10 +467,10 @@ class TransitionProblem:
         a coarser problem); returns the raw solution and the named outputs at its point.
 
         The guess from the two orbits is a constructed start, solved with IPOPT's options for
-        one (:data:`~planar_biped.gaits.nlp.GUESS`, as the gaits' default guesses): at 1.8
-        and 2 m/s, in 1 and 2 steps, both directions, to the same sequences (cot within
-        1e-8) in 23-55 instead of 41-359 iterations. A coarser solution is a solution's point
-        (:data:`~planar_biped.gaits.nlp.COLD`)."""
+        one (:data:`~planar_biped.gaits.nlp.GUESS`, as the gaits' default guesses): on the
+        coarse quadrature at 1.8 and 2 m/s, in 1 and 2 steps, both directions, the same
+        sequences (cot within 1e-8) in 23-55 instead of 41-359 iterations. A coarser
+        solution is a solution's point (:data:`~planar_biped.gaits.nlp.COLD`)."""
         params = {**Boundary.between(source, target).values(), "c_P": c_P, "mu": mu}
         x0 = self.guess(source, target, params) if start is None else self.with_slack(start, params)
         solution = self.nlp.solve(x0, params, guessed=start is None)
