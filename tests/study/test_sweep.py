@@ -167,3 +167,21 @@ def test_sweep_runs_on_a_dask_cluster(tmp_path: Path) -> None:
                            progress=lambda _: None)  # fmt: skip
     assert result.computed == 1
     assert result.points["walking"][0].converged
+
+
+def test_an_interrupt_inside_a_c_extension_stops_the_study_not_the_point() -> None:
+    """Ctrl-C (or SIGTERM) while CasADi's SWIG code runs surfaces as a SystemError caused by
+    it; a sweep run inline (one job) reported that as one point's internal error and went on
+    (the interruption test found it: exit 0 instead of 130). It now stops the study."""
+    from planar_biped.study.executor import Terminated, _outcome
+
+    def interrupted_in_c():
+        try:
+            raise Terminated(signal.SIGTERM)
+        except KeyboardInterrupt as stop:
+            message = "<function DM.__array__> returned a result with an exception set"
+            raise SystemError(message) from stop
+
+    with pytest.raises(Terminated):
+        _outcome(interrupted_in_c)
+    assert "internal error (ZeroDivisionError" in _outcome(lambda: 1 / 0)["reason"]
