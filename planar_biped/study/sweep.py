@@ -286,7 +286,7 @@ def _continuation_chains(speeds: list[float]) -> list[_Chain]:
     guess) up to the fastest and down to the slowest; inward from each end of the range
     (solved there from the default guess) to the seed. A chain can settle in a local optimum
     that a chain coming from the other side does not (running at 2.3 m/s reached from below
-    is 0.09 % dearer than from above, walking at 2.5 m/s 0.23 %), and the cheaper of the two
+    is 0.10 % dearer than from above, walking at 2.5 m/s 0.23 %), and the cheaper of the two
     is kept. Chains 1.. wait only for the solve that warms their first speed."""
     middle = 0.5 * (speeds[0] + speeds[-1])
     seed = speeds.index(min(speeds, key=lambda v: (abs(v - middle), v)))
@@ -429,7 +429,7 @@ def _sweep(
             slot = through[g][v].index(i)
             if (g, v) in done_gaits and (g, v) not in parts:  # reused: no solve
                 chain.warm = done_gaits[(g, v)].to_dict()
-                _start_followers(g, i)
+                start_followers(g, i)
                 continue
             task = task_of(g, v, chain.warm)
             # the default guess gives the same solve at every slot: with --cold-starts once
@@ -442,7 +442,7 @@ def _sweep(
                     pending[future] = (g, v, None, slots[g][v] + k - 1)
             return
 
-    def _start_followers(g: str, i: int) -> None:
+    def start_followers(g: str, i: int) -> None:
         """The chains that start from chain i's first solve, once it is in."""
         for j, follower in enumerate(chains[g]):
             if follower.after == i:
@@ -468,7 +468,7 @@ def _sweep(
                     gait = start.get("gait")
                     if gait is not None and gait.get("converged"):
                         chains[g][i].warm = gait
-                    _start_followers(g, i)
+                    start_followers(g, i)
                     advance(g, i)
                 if len(parts[(g, v)]) < slots[g][v] + starts - 1:
                     continue
