@@ -287,7 +287,7 @@ def _continuation_chains(speeds: list[float]) -> list[_Chain]:
     (solved there from the default guess) to the seed. A chain can settle in a local optimum
     that a chain coming from the other side does not (running at 2.3 m/s reached from below
     is 0.10 % dearer than from above, walking at 2.5 m/s 0.23 %), and the cheaper of the two
-    is kept. Chains 1.. wait only for the solve that warms their first speed."""
+    is kept. The outward chain down (chain 1) starts from the seed's solve of chain 0."""
     middle = 0.5 * (speeds[0] + speeds[-1])
     seed = speeds.index(min(speeds, key=lambda v: (abs(v - middle), v)))
     below, above = speeds[:seed], speeds[seed + 1 :]
@@ -415,7 +415,6 @@ def _sweep(
     # of the merge, whichever finishes first)
     through = {g: {v: [i for i, c in enumerate(chains[g]) if v in c.speeds] for v in speeds}
                for g in gaits}  # fmt: skip
-    slots = {g: {v: len(through[g][v]) for v in speeds} for g in gaits}
 
     def task_of(g: str, v: float, warm: dict | None = None) -> Task:
         return Task(g, v, spec, c_P, mu, warm, cold_starts, starts, settings)
@@ -439,7 +438,7 @@ def _sweep(
                 parts[(g, v)] = {}
                 for k in range(1, starts):
                     future = executor.submit(run_task, task.part(k))
-                    pending[future] = (g, v, None, slots[g][v] + k - 1)
+                    pending[future] = (g, v, None, len(through[g][v]) + k - 1)
             return
 
     def start_followers(g: str, i: int) -> None:
@@ -470,10 +469,11 @@ def _sweep(
                         chains[g][i].warm = gait
                     start_followers(g, i)
                     advance(g, i)
-                if len(parts[(g, v)]) < slots[g][v] + starts - 1:
+                solves = len(through[g][v]) + starts - 1
+                if len(parts[(g, v)]) < solves:
                     continue
                 solved = parts.pop((g, v))
-                results = [solved[k] for k in range(slots[g][v] + starts - 1)]
+                results = [solved[k] for k in range(solves)]
                 task = task_of(g, v)
                 result = merge_starts(task, results)
                 record(task, result)
