@@ -31,7 +31,7 @@ from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import cumulative_simpson, hermite
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
-from planar_biped.model.functions import mapped, named
+from planar_biped.model.functions import at_samples, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 
@@ -186,22 +186,15 @@ def flight_samples(fz: FlightZeroDynamics, orbit: RunningOrbit, q_lo, com0, vcom
 
     grid = np.linspace(0.0, 1.0, PITCH_PHASES)
     m = len(grid)
-    rates = mapped(compiled_function(fz.pitch_rate), m)
-    rate = T * np.asarray(rates(grid[None, :], np.tile(alpha_f, (1, m)), T, L_c))
-    rate = rate.ravel()  # d pitch / d s_f [rad]
+    rates = at_samples(compiled_function(fz.pitch_rate), m, grid[None, :], alpha_f, T, L_c)
+    rate = T * next(iter(rates.values())).ravel()  # d pitch / d s_f [rad]
     pitch_grid = q_lo[2] + cumulative_simpson(rate, 1.0 / (m - 1))
     pitch = hermite(grid, pitch_grid, rate, np.asarray(s, dtype=float))
     n = len(s)
-    out = mapped(compiled_function(fz.node), n)(
-        s[None, :],
-        np.tile(alpha_f, (1, n)),
-        T,
-        pitch[None, :],
-        np.asarray(com0)[:, None],
-        np.asarray(vcom0)[:, None],
-        L_c,
+    out = at_samples(
+        compiled_function(fz.node), n, s[None, :], alpha_f, T, pitch[None, :], com0, vcom0, L_c
     )
-    o = {k: np.asarray(v).T for k, v in zip(fz.node.name_out(), out, strict=True)}
+    o = {k: v.T for k, v in out.items()}
     return {
         "q": o["q"],
         "v": o["v"],

@@ -33,7 +33,7 @@ from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
-from planar_biped.model.functions import mapped, named
+from planar_biped.model.functions import at_samples, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales, characteristic_momentum
 
@@ -465,8 +465,8 @@ def stance_in_time(
     t_limit = MAX_STANCE_TIMES * float(np.sqrt(leg / robot.gravity_acceleration))
     s = np.linspace(0.0, 1.0, CLOCK_PHASES)
     n = len(s)
-    k1, k2 = mapped(compiled_function(zd.kappas), n)(s[None, :], np.tile(alpha, (1, n)), th_p, th_m)
-    k1, k2 = np.asarray(k1).ravel(), np.asarray(k2).ravel()
+    kappas = at_samples(compiled_function(zd.kappas), n, s[None, :], alpha, th_p, th_m)
+    k1, k2 = kappas["kappa1"].ravel(), kappas["kappa2"].ravel()
     nothing = (
         "the stance zero dynamics of the solver's last point do not move from theta+ "
         "(theta_dot vanishes at once): no gait to sample"
@@ -488,12 +488,7 @@ def stance_samples(
     if clock.reached and np.isclose(times[-1], clock.end):
         s[-1] = 1.0
     n = len(times)
-    o = {
-        k: np.asarray(v)
-        for k, v in named(
-            mapped(compiled_function(zd.unit), n), s[None, :], np.tile(alpha, (1, n)), th_p, th_m
-        ).items()
-    }
+    o = at_samples(compiled_function(zd.unit), n, s[None, :], alpha, th_p, th_m)
     th_dot = o["kappa1"].ravel() * L
     td2 = th_dot**2
     return {

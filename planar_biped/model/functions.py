@@ -12,6 +12,7 @@ from collections.abc import Iterable
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from planar_biped.model.robot import Robot
 from planar_biped.model.symbolic import SymbolicModel
@@ -89,8 +90,51 @@ def named(function: ca.Function, *args: Any) -> dict[str, Any]:
 
 
 @functools.lru_cache(maxsize=64)
-def mapped(function: ca.Function, n: int) -> ca.Function:
-    """``function.map(n)`` (its evaluation at n points, serially), built once per function
-    and n: building a map takes 3-5 ms, and every gait sampled maps the same functions to the
-    same sample counts (10-15 % of a sampling)."""
+def _mapped(function: ca.Function, n: int) -> ca.Function:
+    """``function.map(n)``, built once per function and n: building a map takes 3-5 ms, and
+    every gait sampled maps the same functions to the same sample counts."""
     return function.map(n)
+
+
+def at_samples(function: ca.Function, n: int, *args: Any) -> dict[str, np.ndarray]:
+    """The outputs by name of a numeric function at n samples (its ``map``), as float arrays
+    of ``(rows, n * columns)``.
+
+    An argument is the input's ``(rows, n * columns)`` stacked over the samples, or one value
+    for all of them: a number, or ``(rows, columns)``, repeated. NumPy arrays go in and come
+    out through CasADi's ``FunctionBuffer``, not as DM: the stance's 4001 dense samples take
+    6 ms instead of 28, of which 22 were the DM conversions.
+    """
+    mapped = _mapped(function, n)
+    if not all(mapped.sparsity_in(i).is_dense() for i in range(mapped.n_in())) or not all(
+        mapped.sparsity_out(i).is_dense() for i in range(mapped.n_out())
+    ):
+        return {k: np.asarray(v) for k, v in named(mapped, *args).items()}
+    buffer, evaluate = mapped.buffer()
+    kept = []  # the arrays the buffer points into, alive until the evaluation
+    for i, arg in enumerate(args):
+        value = _repeated(np.asarray(arg, dtype=float), mapped.size_in(i))
+        column_major = np.ascontiguousarray(value.T)
+        buffer.set_arg(i, memoryview(column_major))
+        kept.append(column_major)
+    results = {}
+    for i, name in enumerate(mapped.name_out()):
+        rows, cols = mapped.size_out(i)
+        results[name] = np.empty((cols, rows))  # column-major (rows, cols)
+        buffer.set_res(i, memoryview(results[name]))
+    evaluate()
+    # row-major, as a DM converts: the same sums in the same order downstream
+    return {name: np.ascontiguousarray(result.T) for name, result in results.items()}
+
+
+def _repeated(value: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``value`` as an input of ``shape``: itself, or a number or a block repeated (as a
+    CasADi call repeats it); ValueError for any other shape."""
+    if value.shape == shape:
+        return value
+    if value.size == 1:
+        return np.full(shape, float(value.ravel()[0]))
+    block = value.reshape(-1, 1) if value.ndim == 1 else value
+    if block.ndim == 2 and block.shape[0] == shape[0] and shape[1] % block.shape[1] == 0:
+        return np.tile(block, (1, shape[1] // block.shape[1]))
+    raise ValueError(f"an argument of shape {value.shape} for an input of shape {shape}")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from support.states import random_q, random_v
 
-from planar_biped.model.functions import RobotFunctions, named
+from planar_biped.model.functions import RobotFunctions, at_samples, named
 from planar_biped.model.impact import walking_impact
 
 TOLERANCE = 1e-9
@@ -93,3 +93,25 @@ def test_merged_expressions_are_the_same_numbers_in_fewer_instructions(robot, st
     for q, qdot in states:
         for a, b in zip(plain(q, qdot), shared(q, qdot), strict=True):
             assert np.allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-10)
+
+
+def test_samples_through_buffers_equal_casadi_calls() -> None:
+    """``at_samples`` (NumPy in and out through CasADi's FunctionBuffer) against the same map
+    called with DM arguments, bit for bit, for the three argument forms: stacked per sample,
+    one number for all, one block repeated; a wrong shape is a ValueError naming both."""
+    import casadi as ca
+
+    s, a, c = ca.SX.sym("s", 1, 1), ca.SX.sym("a", 2, 3), ca.SX.sym("c")
+    f = ca.Function("f", [s, a, c], [ca.sin(s) * a @ ca.DM([1.0, 2.0, 3.0]) + c, s * c],
+                    ["s", "a", "c"], ["y", "z"])  # fmt: skip
+    n = 7
+    rng = np.random.default_rng(3)
+    args = [rng.normal(size=(1, n)), rng.normal(size=(2, 3)), 0.25]
+    got = at_samples(f, n, *args)
+    expected = f.map(n)(args[0], np.tile(args[1], (1, n)), args[2])
+    for name, value in zip(("y", "z"), expected, strict=True):
+        assert got[name].shape == value.shape
+        assert np.array_equal(got[name], np.asarray(value))
+        assert got[name].flags.c_contiguous  # as a converted DM: the same sums downstream
+    with pytest.raises(ValueError, match=r"shape \(3, 2\) for an input of shape \(2, 21\)"):
+        at_samples(f, n, args[0], np.zeros((3, 2)), 0.0)
