@@ -58,13 +58,14 @@ TARGETS = {  # issue 14, on a 2-core machine: [s], or [MiB] for memory
     "sweep_2_jobs": 10.0,
     "peak_memory": 512.0,
 }
-# runs one CLI command and prints its peak resident memory [KiB] as the last line of stderr
+# runs one CLI command as the ``planar-biped`` script does (cli.run) and prints its peak
+# resident memory [KiB] as the last line of stderr (an atexit handler: run() calls them)
 PROCESS = (
-    "import resource, sys\n"
-    "from planar_biped.cli import main\n"
-    "status = main(sys.argv[1:])\n"
-    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
-    "sys.exit(status)\n"
+    "import atexit, resource, sys\n"
+    "atexit.register(lambda: print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
+    "                              file=sys.stderr))\n"
+    "from planar_biped.cli import run\n"
+    "run()\n"
 )
 
 

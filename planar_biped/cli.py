@@ -9,11 +9,15 @@ imported lazily. ``--version`` prints the package version (and git commit, when 
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import os
 import shlex
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 from planar_biped import commands, files, study_commands
 from planar_biped.defaults import SWEEP_STARTS
@@ -327,5 +331,27 @@ def _fail(exc: BaseException, status: int, debug: bool, prefix: str = "") -> int
     return status
 
 
+def run() -> NoReturn:
+    """The ``planar-biped`` command: :func:`main`, then the process ends without the
+    interpreter's teardown.
+
+    Python's own exit steps run (other threads joined, ``atexit`` handlers: a sweep's worker
+    pool is shut down there) and the output is flushed; only the freeing of every module's
+    objects one by one (CasADi's functions, Pinocchio's models, Matplotlib) is skipped. That
+    teardown took 0.07-0.12 s of ``optimize`` (after a 1.2 s command) and 0.23-0.44 s of the
+    default sweep. Every file the package writes is closed (and fsynced) before ``main``
+    returns, and the live viewer's server is stopped by its command.
+    """
+    status = main()
+    shutdown = getattr(threading, "_shutdown", None)  # what the interpreter calls first
+    if shutdown is not None:
+        shutdown()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe, a closed stream
+            stream.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -121,3 +121,36 @@ def test_check_robot_points_a_3d_urdf_to_reduce(capfd) -> None:
 def test_check_robot_points_an_erd_name_to_reduce(capfd) -> None:
     """check-robot erd:human (a reduce source, not a planar URDF) says to reduce it."""
     _fails_with(["check-robot", "erd:human"], capfd, "planar-biped reduce erd:human")
+
+
+def test_the_command_exits_with_main_s_status_its_output_and_exit_handlers_complete(
+    tmp_path: Path,
+) -> None:
+    """The ``planar-biped`` script (``cli.run``) ends the process without the interpreter's
+    teardown: the exit status is main's (2 for bad input, 0 for --version), the output
+    through a pipe is complete, and the atexit handlers (a sweep's worker pool shuts down
+    there) have run."""
+    import subprocess
+    import sys
+
+    script = (
+        "import atexit, sys\n"
+        "atexit.register(lambda: print('exit handlers ran'))\n"
+        "from planar_biped.cli import run\n"
+        "run()\n"
+    )
+    ok = subprocess.run([sys.executable, "-c", script, "--version"], capture_output=True,
+                        text=True, timeout=120)  # fmt: skip
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.splitlines()[0].startswith("planar-biped ")
+    assert ok.stdout.splitlines()[-1] == "exit handlers ran"
+    bad = subprocess.run(
+        [sys.executable, "-c", script, "optimize", "walking", "--speed", "-1", "--out",
+         str(tmp_path / "w.json")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        "planar-biped: error: speed must be positive, got -1.0"
+    ]
+    assert bad.stdout.strip() == "exit handlers ran"
