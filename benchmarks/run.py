@@ -14,8 +14,8 @@ condensed NLP differentiated whole and evaluated by CasADi's SX virtual machine
   the default guess, and from the 2.1 m/s solution with its multipliers (the NLP and its IPOPT
   instance built beforehand; median of 3, 1 with --quick);
 - ``sweep_2_jobs``: the default sweep (11 speeds x 2 gaits, each speed continued from both
-  sides, the two maneuvers and the figures) with 2 jobs, a fresh process (skipped with
-  --quick);
+  sides, the two maneuvers and the figures) with 2 jobs, a fresh process (median of 3, the
+  three printed as ``sweep_2_jobs_runs``; skipped with --quick);
 - ``transition_*``: ``planar-biped transition`` at 2 m/s between the default walking and
   running gaits, each direction in 1 and 2 steps, a fresh process each, and its cot (skipped
   with --quick);
@@ -213,27 +213,39 @@ def baseline(budget: float) -> None:
     print(f"baseline_fd_slsqp_walking: {wall:.3g} s, {iterations[0]} iterations, {state}")
 
 
+SWEEP_RUNS = ("new", "old", "new", "new")  # the new form's time: the median of its 3 runs
+
+
 def sweep_figures(results: dict) -> None:
-    """The default sweep with 2 jobs as a user runs it (fresh processes), new and previous,
-    and how far the two sweeps' metrics are apart (the same optimum: <= 1e-6; where they are
-    not, the cot of the new form's gait over the previous form's)."""
+    """The default sweep with 2 jobs as a user runs it (fresh processes), new (the median of
+    3 runs, interleaved with the previous form's one: a sweep is the noisiest figure, 9-13 s
+    on this machine within an hour) and previous, and how far the two sweeps' metrics are
+    apart (the same optimum: <= 1e-6; where they are not, the cot of the new form's gait
+    over the previous form's)."""
     name = "sweep_2_jobs"
-    times, points, folders = {}, {}, {}
+    times: dict[str, list[float]] = {"new": [], "old": []}
+    points, folders = {}, {}
     try:
-        for kind, form in (("new", "kernel"), ("old", "condensed")):
-            folders[kind] = tempfile.mkdtemp(prefix="planar_biped_bench_")
+        for run, kind in enumerate(SWEEP_RUNS):
+            folders[run] = tempfile.mkdtemp(prefix="planar_biped_bench_")
+            form = "kernel" if kind == "new" else "condensed"
             env = dict(os.environ, PLANAR_BIPED_NLP=form)
             command = [sys.executable, "-m", "planar_biped.cli", "sweep", "--out",
-                       folders[kind], "--jobs", "2"]  # fmt: skip
-            done, times[kind] = _timed(
+                       folders[run], "--jobs", "2"]  # fmt: skip
+            done, wall = _timed(
                 lambda c=command, e=env: subprocess.run(c, capture_output=True, text=True, env=e)
             )
-            points[kind] = _sweep_points(folders[kind])
+            times[kind].append(wall)
+            found = _sweep_points(folders[run])
+            if kind in points and found != points[kind]:
+                print(f"{name} ({kind}): run {run + 1} found other gaits than the first run")
+            points.setdefault(kind, found)
             if done.returncode != 0:  # a sweep with a failed point: its time is still reported
                 last = (done.stderr.strip().splitlines() or ["?"])[-1]
                 print(f"{name} ({kind}): exit status {done.returncode}: {last}")
-        results[name] = times["new"]
-        report(name, times["new"], times["old"])
+        results[name] = statistics.median(times["new"])
+        report(name, results[name], times["old"][0])
+        print(f"{name}_runs: " + ", ".join(f"{t:.3g}" for t in times["new"]) + " s")
         common = sorted(set(points["new"]) & set(points["old"]))
         differences = {key: _difference(points["new"][key], points["old"][key]) for key in common}
         worst = sorted(differences.items(), key=lambda kv: -kv[1])[:3]
