@@ -125,6 +125,10 @@ def test_sweep_writes_outputs_and_resumes_without_recomputing(tmp_path: Path) ->
     assert {p: p.stat().st_mtime_ns for p in (tmp_path / "gaits").iterdir()} == stamps
 
 
+def _ctrl_c_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_interrupted_sweep_keeps_finished_gaits_and_resumes(tmp_path: Path) -> None:
     """SIGINT mid-sweep: exit 130, every file intact, and a rerun recomputes no finished gait."""
@@ -132,7 +136,10 @@ def test_interrupted_sweep_keeps_finished_gaits_and_resumes(tmp_path: Path) -> N
     cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.8:2.2:0.1",
            "--gaits", "walking", "--out", str(out)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
-    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
+    # Ctrl-C's default disposition in the child: a suite run in the background (``pytest &``)
+    # passes SIGINT on ignored, and Python then never raises KeyboardInterrupt
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_ctrl_c_default)  # fmt: skip
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "gaits").glob("walking_*.json")):
         time.sleep(0.2)
