@@ -20,7 +20,13 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from planar_biped import commands, files, study_commands
-from planar_biped.defaults import SWEEP_STARTS
+from planar_biped.defaults import (
+    DEFAULT_DEGREE,
+    DEFAULT_NODES,
+    MIN_FLIGHT,
+    SWEEP_STARTS,
+    SWING_CLEARANCE,
+)
 from planar_biped.errors import BadInput, ComputationFailed, PlanarBipedError
 
 DEBUG_HELP = "show tracebacks of errors (anywhere on the command line)"
@@ -72,6 +78,34 @@ def _model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     _cp_option(p)
     p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
+
+
+def _settings_options(p: argparse.ArgumentParser) -> None:
+    """--degree, --nodes, --clearance and --min-flight: the NLP's discretization and design
+    bounds (:class:`planar_biped.defaults.ProblemSettings`)."""
+    p.add_argument(
+        "--degree",
+        type=int,
+        default=DEFAULT_DEGREE,
+        help="stance Bézier degree (default %(default)s)",
+    )
+    p.add_argument(
+        "--nodes", type=int, default=DEFAULT_NODES, help="quadrature nodes (default %(default)s)"
+    )
+    p.add_argument(
+        "--clearance",
+        type=float,
+        default=SWING_CLEARANCE,
+        metavar="M",
+        help="swing-foot clearance at mid-step [m] (default %(default)s)",
+    )
+    p.add_argument(
+        "--min-flight",
+        type=float,
+        default=MIN_FLIGHT,
+        metavar="S",
+        help="shortest flight of a run [s] (default %(default)s)",
+    )
 
 
 def _robot_override(p: argparse.ArgumentParser) -> None:
@@ -152,8 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("gait", choices=["walking", "running"])
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
     _model_options(p)
-    p.add_argument("--degree", type=int, default=6, help="stance Bézier degree (default 6)")
-    p.add_argument("--nodes", type=int, default=30, help="quadrature nodes (default 30)")
+    _settings_options(p)
     p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
     _starts_option(p, 1)
     p.add_argument("--out", metavar="FILE", help="write the gait file (only when converged)")
@@ -184,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="also solve every speed from the default guess and keep the cheaper gait",
     )
     _starts_option(p, SWEEP_STARTS, sweep=True)
+    _settings_options(p)
     p.set_defaults(run=study_commands.sweep)
 
     p = add("calibrate", help="the c_P at which walking at 2 m/s matches Table 1")

@@ -10,12 +10,14 @@ its last line says where its files are. Long commands report on stderr through
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import re
 import sys
 import time
 from typing import TYPE_CHECKING
 
+from planar_biped.defaults import ProblemSettings
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress
 
@@ -71,6 +73,19 @@ def robot_spec(args: argparse.Namespace) -> RobotSpec:
     from planar_biped.model.robot import RobotSpec
 
     return RobotSpec.of(args.robot, getattr(args, "map", None))
+
+
+def problem_settings(args: argparse.Namespace) -> ProblemSettings:
+    """--degree, --nodes, --clearance and --min-flight checked (BadInput naming the option)."""
+    if args.degree < 4:
+        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
+    if args.nodes < 2:
+        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
+    if not (math.isfinite(args.clearance) and args.clearance >= 0):
+        raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
+    if not (math.isfinite(args.min_flight) and args.min_flight > 0):
+        raise BadInput(f"--min-flight must be a positive duration [s], got {args.min_flight}")
+    return ProblemSettings(args.degree, args.nodes, args.clearance, args.min_flight)
 
 
 def reduce(args: argparse.Namespace) -> int:
@@ -170,10 +185,7 @@ def optimize(args: argparse.Namespace) -> int:
 
     c_P = DEFAULT_C_P if args.cp is None else args.cp
     check_inputs(args.speed, c_P, args.mu)
-    if args.degree < 4:
-        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
-    if args.nodes < 2:
-        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
+    settings = problem_settings(args)
     if args.out is not None:
         _check_writable(args.out, "--out")
     spec = robot_spec(args)
@@ -189,8 +201,7 @@ def optimize(args: argparse.Namespace) -> int:
             robot=spec,
             c_P=c_P,
             mu=args.mu,
-            degree=args.degree,
-            nodes=args.nodes,
+            **dataclasses.asdict(settings),
             warm_start=warm,
             starts=args.starts,
         )

@@ -11,7 +11,7 @@ import math
 import sys
 import time
 
-from planar_biped.commands import check_folder, check_scheduler, robot_spec
+from planar_biped.commands import check_folder, check_scheduler, problem_settings, robot_spec
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress, clock
 
@@ -30,6 +30,7 @@ def sweep(args: argparse.Namespace) -> int:
     gaits = list(dict.fromkeys(parse_gaits(args.gaits)))  # walking,walking: once
     c_P = DEFAULT_C_P if args.cp is None else args.cp
     check_inputs(speeds[0], c_P, args.mu)
+    settings = problem_settings(args)
     bar = Progress("sweep")
     try:
         result = run_sweep(
@@ -43,6 +44,7 @@ def sweep(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             cold_starts=args.cold_starts,
             starts=args.starts,
+            settings=settings,
             progress=bar.line,
         )
     except SweepInterrupted as stop:

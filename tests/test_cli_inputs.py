@@ -1,6 +1,7 @@
 """Bad input at the command line is exit 2 with a one-line message (issue 15, CLI level).
 
-``--scheduler`` of the wrong form, ``--factors`` that are not numbers, an empty ``--out``, a
+``--scheduler`` of the wrong form, ``--factors`` that are not numbers, NLP settings out of
+range (``--clearance``, ``--min-flight``, ``--degree``, ``--nodes``), an empty ``--out``, a
 ``--out`` ending in a slash, a ``--warm`` gait of another gait type or robot; ``--gaits
 walking,walking`` solves each gait once; check-robot points a 3D URDF to ``reduce``.
 """
@@ -81,6 +82,40 @@ def test_empty_or_folder_like_out_is_bad_input(argv, word, gaits, tmp_path, capf
     argv = [a.format(tmp=tmp_path, walking=gaits["walking"]) for a in argv]
     _fails_with(argv, capfd, word)
     assert not (tmp_path / "newdir").exists() and not (tmp_path / "pages").exists()
+
+
+@pytest.mark.parametrize("command", [["optimize", "running", "--speed", "2"], ["sweep"]])
+@pytest.mark.parametrize(
+    "option, value",
+    [("--clearance", "-0.01"), ("--clearance", "nan"), ("--min-flight", "0"),
+     ("--min-flight", "inf"), ("--degree", "3"), ("--nodes", "1")],
+)  # fmt: skip
+def test_nlp_settings_out_of_range_are_bad_input(command, option, value, tmp_path, capfd) -> None:
+    """--clearance -0.01 or --min-flight 0 (optimize and sweep): exit 2 naming the option,
+    before any folder is made."""
+    out = tmp_path / "s"
+    _fails_with([*command, option, value, "--out", str(out)], capfd, option)
+    assert not out.exists()
+
+
+def test_optimize_passes_the_nlp_settings_to_the_optimizer(monkeypatch, tmp_path) -> None:
+    """--clearance 0.05 --min-flight 0.03 --degree 5 --nodes 20 reach optimize_gait."""
+    from planar_biped.errors import OptimizationFailed
+    from planar_biped.gaits import optimize
+
+    seen: dict = {}
+
+    def fake(*_args, **kwargs):
+        seen.update(kwargs)
+        raise OptimizationFailed("stop here")
+
+    monkeypatch.setattr(optimize, "optimize_gait", fake)
+    argv = ["optimize", "running", "--speed", "2", "--clearance", "0.05", "--min-flight", "0.03",
+            "--degree", "5", "--nodes", "20"]  # fmt: skip
+    assert main(argv) == 1
+    assert (seen["clearance"], seen["min_flight"], seen["degree"], seen["nodes"]) == (
+        0.05, 0.03, 5, 20,
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize(

@@ -18,6 +18,7 @@ from support.gaits import optimal_gait
 
 from planar_biped import files
 from planar_biped.cli import main
+from planar_biped.defaults import DEFAULT_SETTINGS
 from planar_biped.gait import load_gait, save_gait
 from planar_biped.model.robot import RobotSpec
 from planar_biped.study.results import Point, write_summary
@@ -144,7 +145,7 @@ def test_sweep_files_carry_provenance_and_units(tmp_path: Path) -> None:
     """sweep.json has a provenance record; sweep.csv's header gives every column's unit."""
     spec = RobotSpec.of("human_five_link")
     points = {"walking": [Point("walking", 2.0)]}
-    write_summary(tmp_path, points, spec, spec.load(), 2e-3, 0.8, [2.0])
+    write_summary(tmp_path, points, spec, spec.load(), 2e-3, 0.8, [2.0], DEFAULT_SETTINGS)
     doc = json.loads((tmp_path / "sweep.json").read_text())
     assert set(doc["provenance"]) == PROVENANCE_KEYS
     header = (tmp_path / "sweep.csv").read_text().splitlines()[0].split(",")

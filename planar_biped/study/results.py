@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -14,6 +15,7 @@ import signal
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from planar_biped.defaults import ProblemSettings
 from planar_biped.errors import GaitFileError
 from planar_biped.files import atomic_write_text, provenance
 from planar_biped.gait import GAITS, METRICS, Gait
@@ -141,9 +143,11 @@ class SweepInterrupted(KeyboardInterrupt):
         self.signum = int(signum)
 
 
-def write_summary(out: Path, points, spec: RobotSpec, model: Robot, c_P, mu, speeds) -> None:
-    """sweep.json (``planar_biped.sweep`` v1, with its provenance) and sweep.csv (units in
-    the header), atomically."""
+def write_summary(
+    out: Path, points, spec: RobotSpec, model: Robot, c_P, mu, speeds, settings: ProblemSettings
+) -> None:
+    """sweep.json (``planar_biped.sweep`` v1, with its NLP settings and provenance) and
+    sweep.csv (units in the header), atomically."""
     point, reason = transition(points)
     doc = {
         "format": FORMAT,
@@ -156,6 +160,7 @@ def write_summary(out: Path, points, spec: RobotSpec, model: Robot, c_P, mu, spe
         },
         "c_P": c_P,
         "mu": mu,
+        "settings": dataclasses.asdict(settings),
         "speeds": speeds,
         "gaits": {g: [p.to_dict() for p in pts] for g, pts in points.items()},
         "transition": point,

@@ -9,7 +9,8 @@ rewritten, so an interrupted sweep keeps all finished work and a sweep started a
 same DIR reuses every converged gait of the same robot, gait, speed and c_P without
 recomputing it. Output: :mod:`planar_biped.study.results`, the figures (PNG).
 
-A folder belongs to one robot, c_P and mu: a sweep over a folder holding another's gaits is
+A folder belongs to one robot, c_P, mu and set of NLP settings (degree, nodes, clearance,
+shortest flight; ``sweep.json`` records them): a sweep over a folder holding another's gaits is
 refused (BadInput naming the folder; give each setting its own folder), and so is a second
 sweep into a folder another sweep is writing (a ``sweep.lock`` held with ``fcntl``). A gait
 file is reused only after its metrics are recomputed from its own samples and agree
@@ -118,6 +119,14 @@ def _settings_of(gait: Gait) -> ProblemSettings:
     )
 
 
+def _as_for(gait: str, settings: ProblemSettings) -> ProblemSettings:
+    """The settings that make a gait's NLP: walking has no flight, so its files record no
+    shortest flight and every ``min_flight`` gives the same walking gait."""
+    if gait == "walking":
+        return dataclasses.replace(settings, min_flight=DEFAULT_SETTINGS.min_flight)
+    return settings
+
+
 def peak_torque(t: np.ndarray, u: np.ndarray, phase: Sequence[str]) -> float:
     """The largest |u| [N m] of sampled torques, a phase's start included.
 
@@ -183,7 +192,7 @@ def _reusable(path: Path, task: Task, robot: Robot) -> tuple[Gait | None, str]:
         and math.isclose(gait.speed, task.speed, rel_tol=1e-9)
         and math.isclose(gait.c_P, task.c_P, rel_tol=1e-12, abs_tol=0.0)
         and math.isclose(gait.mu, task.mu)
-        and _settings_of(gait) == task.settings
+        and _settings_of(gait) == _as_for(gait.gait, task.settings)
     )
     if not same:
         return None, ""
@@ -207,17 +216,29 @@ def _unconverged_name(name: str) -> str:
     return name.removesuffix(".json") + ".unconverged.json"
 
 
-def _setting_of(path: Path) -> tuple[str, float, float] | None:
-    """(URDF sha256, c_P, mu) of a sweep.json or gait file, None if it is unreadable."""
+def _setting_of(path: Path) -> tuple[str, float, float, dict] | None:
+    """(URDF sha256, c_P, mu, the NLP settings it records) of a sweep.json or gait file, None
+    if it is unreadable. A gait file's settings are those of its gait's NLP (walking: no
+    ``min_flight``); files older than a setting do not record it."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        return (str(doc["robot"]["urdf_sha256"]), float(doc["c_P"]), float(doc["mu"]))
-    except (OSError, ValueError, KeyError, TypeError):
+        setting = (str(doc["robot"]["urdf_sha256"]), float(doc["c_P"]), float(doc["mu"]))
+        recorded = doc.get("settings") or doc.get("parameters") or {}
+        names = [f.name for f in dataclasses.fields(ProblemSettings)]
+        if doc.get("gait") == "walking":
+            names.remove("min_flight")
+        settings = {k: float(recorded[k]) for k in names if k in recorded}
+        return (*setting, settings)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
 
 
-def _check_folder(out: Path, robot: Robot, c_P: float, mu: float) -> None:
-    """BadInput when the folder holds a sweep or gaits of another robot, c_P or mu."""
+def _check_folder(
+    out: Path, robot: Robot, c_P: float, mu: float, settings: ProblemSettings
+) -> None:
+    """BadInput when the folder holds a sweep or gaits of another robot, c_P, mu or NLP
+    settings."""
+    ours = dataclasses.asdict(settings)
     for path in [out / "sweep.json", *sorted((out / "gaits").glob("*.json"))]:
         theirs = _setting_of(path) if path.is_file() else None
         if theirs is None:
@@ -228,6 +249,10 @@ def _check_folder(out: Path, robot: Robot, c_P: float, mu: float) -> None:
                 ("robot (URDF)", theirs[0] == robot.urdf_sha256),
                 (f"c_P ({theirs[1]:g}, here {c_P:g})", math.isclose(theirs[1], c_P, rel_tol=1e-12)),
                 (f"mu ({theirs[2]:g}, here {mu:g})", math.isclose(theirs[2], mu, rel_tol=1e-12)),
+                *(
+                    (f"{k} ({v:g}, here {ours[k]:g})", math.isclose(v, ours[k], rel_tol=1e-12))
+                    for k, v in theirs[3].items()
+                ),
             )
             if not same
         ]
@@ -340,7 +365,7 @@ def run_sweep(
     except OSError as exc:
         raise BadInput(f"cannot create the output folder {out}: {exc}") from None
     with _locked(out):
-        _check_folder(out, model, c_P, mu)
+        _check_folder(out, model, c_P, mu, settings)
         return _sweep(
             out, spec, model, speeds=speeds, gaits=gaits, c_P=c_P, mu=mu, jobs=jobs,
             scheduler=scheduler, figures=figures, cold_starts=cold_starts, starts=starts,
@@ -403,7 +428,7 @@ def _sweep(
         # marked converged only once its file is on disk: a signal in save_gait leaves the
         # point unconverged, never "converged" without metrics or file
         point.converged, point.reason = result["converged"], result["reason"]
-        write_summary(out, points, spec, model, c_P, mu, speeds)
+        write_summary(out, points, spec, model, c_P, mu, speeds, settings)
 
     executor = Executor(jobs, scheduler)
     chains = {g: _continuation_chains(speeds) for g in gaits}
@@ -489,7 +514,7 @@ def _sweep(
     transition_point, reason = None, "the sweep was interrupted"
     try:  # SIGTERM stays an interrupt while the table, figures and maneuvers are written
         transition_point, reason = transition(points)
-        write_summary(out, points, spec, model, c_P, mu, speeds)
+        write_summary(out, points, spec, model, c_P, mu, speeds, settings)
         if not interrupted:
             write_table(out, done_gaits, c_P)
 

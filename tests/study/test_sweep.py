@@ -3,6 +3,7 @@ Dask execution."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import os
@@ -13,9 +14,11 @@ import time
 from pathlib import Path
 
 import pytest
+from support.gaits import optimal_gait
 
+from planar_biped.defaults import DEFAULT_SETTINGS
 from planar_biped.errors import BadInput
-from planar_biped.gait import load_gait
+from planar_biped.gait import load_gait, save_gait
 from planar_biped.study.results import Point, transition
 from planar_biped.study.sweep import _continuation_chains, parse_speeds, run_sweep
 
@@ -123,6 +126,36 @@ def test_sweep_writes_outputs_and_resumes_without_recomputing(tmp_path: Path) ->
     again = run_sweep(tmp_path, speeds=[1.9, 2.0], gaits=["walking"], progress=lambda _: None)
     assert again.computed == 0 and again.reused == 2
     assert {p: p.stat().st_mtime_ns for p in (tmp_path / "gaits").iterdir()} == stamps
+
+
+def _sweep_at_2(folder: Path, **settings: float):
+    """A walking sweep at 2 m/s into ``folder`` with these NLP settings (no figures)."""
+    return run_sweep(
+        folder, speeds=[2.0], gaits=["walking"], figures=False, maneuvers=False,
+        settings=dataclasses.replace(DEFAULT_SETTINGS, **settings), progress=lambda _: None,
+    )  # fmt: skip
+
+
+def test_a_folder_of_gaits_with_other_nlp_settings_is_refused(tmp_path: Path) -> None:
+    """Gaits of the 2 cm clearance are not overwritten by a 5 cm sweep: BadInput naming it."""
+    save_gait(optimal_gait("walking", 2.0), tmp_path / "gaits" / "walking_2.000.json")
+    with pytest.raises(BadInput, match=r"clearance \(0.02, here 0.05\)"):
+        _sweep_at_2(tmp_path, clearance=0.05)
+    assert load_gait(tmp_path / "gaits" / "walking_2.000.json").parameters["clearance"] == 0.02
+
+
+def test_walking_is_reused_whatever_the_shortest_flight_and_sweep_json_records_it(
+    tmp_path: Path,
+) -> None:
+    """Walking has no flight: its gait is reused by a sweep of another min_flight, and the
+    sweep's settings are in sweep.json (a later sweep of other settings is refused)."""
+    save_gait(optimal_gait("walking", 2.0), tmp_path / "gaits" / "walking_2.000.json")
+    result = _sweep_at_2(tmp_path, min_flight=0.05)
+    assert result.computed == 0 and result.reused == 1
+    doc = json.loads((tmp_path / "sweep.json").read_text())
+    assert doc["settings"] == dict(dataclasses.asdict(DEFAULT_SETTINGS), min_flight=0.05)
+    with pytest.raises(BadInput, match="min_flight"):
+        _sweep_at_2(tmp_path)
 
 
 def _ctrl_c_default() -> None:
