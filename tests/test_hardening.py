@@ -606,8 +606,11 @@ def test_the_unmutated_file_is_a_valid_gait(gait_doc: dict[str, Any], scratch: P
 def test_sigterm_stops_a_sweep_cleanly_and_it_resumes(tmp_path: Path) -> None:
     """SIGTERM mid-sweep: exit 143, finished gaits intact, no temporary, rerun reuses them."""
     out = tmp_path / "sweep"
-    speeds = [1.9, 2.0, 2.1]
-    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.9,2.0,2.1",
+    # eleven speeds: the signal lands among the points, not at the process's exit (three
+    # walking points took 1.4 s from the first file to the end, and a SIGTERM sent as the
+    # process ended found it gone: exit 0)
+    speeds = [round(1.5 + 0.1 * k, 1) for k in range(11)]
+    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.5:2.5:0.1",
            "--gaits", "walking", "--out", str(out)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     env.pop("PLANAR_BIPED_DEBUG", None)
@@ -618,7 +621,7 @@ def test_sigterm_stops_a_sweep_cleanly_and_it_resumes(tmp_path: Path) -> None:
         and proc.poll() is None
         and not list((out / "gaits").glob("walking_*.json"))
     ):
-        time.sleep(0.1)
+        time.sleep(0.02)
     assert proc.poll() is None, "the sweep ended before it could be interrupted"
     assert list((out / "gaits").glob("walking_*.json")), "no gait finished in 300 s"
     proc.send_signal(signal.SIGTERM)

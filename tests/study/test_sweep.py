@@ -166,7 +166,8 @@ def _ctrl_c_default() -> None:
 def test_interrupted_sweep_keeps_finished_gaits_and_resumes(tmp_path: Path) -> None:
     """SIGINT mid-sweep: exit 130, every file intact, and a rerun recomputes no finished gait."""
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.8:2.2:0.1",
+    # eleven speeds: the signal lands among the points, not as the process ends
+    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.5:2.5:0.1",
            "--gaits", "walking", "--out", str(out)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     # Ctrl-C's default disposition in the child: a suite run in the background (``pytest &``)
@@ -175,7 +176,7 @@ def test_interrupted_sweep_keeps_finished_gaits_and_resumes(tmp_path: Path) -> N
                             preexec_fn=_ctrl_c_default)  # fmt: skip
     deadline = time.time() + 300
     while time.time() < deadline and not list((out / "gaits").glob("walking_*.json")):
-        time.sleep(0.2)
+        time.sleep(0.02)
     assert list((out / "gaits").glob("walking_*.json")), "no gait finished in 300 s"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
@@ -188,10 +189,10 @@ def test_interrupted_sweep_keeps_finished_gaits_and_resumes(tmp_path: Path) -> N
         load_gait(p)  # no partial file
     json.loads((out / "sweep.json").read_text())
     lines: list[str] = []
-    result = run_sweep(out, speeds=parse_speeds("1.8:2.2:0.1"), gaits=["walking"],
+    result = run_sweep(out, speeds=parse_speeds("1.5:2.5:0.1"), gaits=["walking"],
                        progress=lines.append, figures=False)  # fmt: skip
     assert result.reused == len([p for p in finished if "unconverged" not in p.name])
-    assert result.computed == 5 - result.reused
+    assert result.computed == 11 - result.reused
     for p in finished:
         assert p.stat().st_mtime_ns == stamps[p.name] or "unconverged" in p.name
 
