@@ -119,12 +119,11 @@ def _settings_of(gait: Gait) -> ProblemSettings:
     )
 
 
-def _as_for(gait: str, settings: ProblemSettings) -> ProblemSettings:
-    """The settings that make a gait's NLP: walking has no flight, so its files record no
-    shortest flight and every ``min_flight`` gives the same walking gait."""
-    if gait == "walking":
-        return dataclasses.replace(settings, min_flight=DEFAULT_SETTINGS.min_flight)
-    return settings
+def _nlp_fields(gait: str | None) -> list[str]:
+    """The :class:`ProblemSettings` fields that make a gait's NLP: walking has no flight, so
+    its files record no shortest flight and every ``min_flight`` gives the same walking gait."""
+    names = [f.name for f in dataclasses.fields(ProblemSettings)]
+    return [k for k in names if not (gait == "walking" and k == "min_flight")]
 
 
 def peak_torque(t: np.ndarray, u: np.ndarray, phase: Sequence[str]) -> float:
@@ -192,7 +191,10 @@ def _reusable(path: Path, task: Task, robot: Robot) -> tuple[Gait | None, str]:
         and math.isclose(gait.speed, task.speed, rel_tol=1e-9)
         and math.isclose(gait.c_P, task.c_P, rel_tol=1e-12, abs_tol=0.0)
         and math.isclose(gait.mu, task.mu)
-        and _settings_of(gait) == _as_for(gait.gait, task.settings)
+        and all(
+            getattr(_settings_of(gait), k) == getattr(task.settings, k)
+            for k in _nlp_fields(gait.gait)
+        )
     )
     if not same:
         return None, ""
@@ -222,13 +224,9 @@ def _setting_of(path: Path) -> tuple[str, float, float, dict] | None:
     ``min_flight``); files older than a setting do not record it."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        setting = (str(doc["robot"]["urdf_sha256"]), float(doc["c_P"]), float(doc["mu"]))
         recorded = doc.get("settings") or doc.get("parameters") or {}
-        names = [f.name for f in dataclasses.fields(ProblemSettings)]
-        if doc.get("gait") == "walking":
-            names.remove("min_flight")
-        settings = {k: float(recorded[k]) for k in names if k in recorded}
-        return (*setting, settings)
+        settings = {k: float(recorded[k]) for k in _nlp_fields(doc.get("gait")) if k in recorded}
+        return (str(doc["robot"]["urdf_sha256"]), float(doc["c_P"]), float(doc["mu"]), settings)
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
 
