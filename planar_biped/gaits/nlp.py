@@ -58,8 +58,10 @@ WARM = {  # IPOPT's warm start: start near the barrier's end with the given mult
 
 @contextmanager
 def _signals_noted():
-    """The (signal, Python handler) pairs of SIGTERM received meanwhile: CasADi swallows the
-    exception a handler raises inside IPOPT (e.g. a sweep's SIGTERM -> exit status 143)."""
+    """The (signal, Python handler) pairs of SIGTERM whose handler raised meanwhile: CasADi
+    swallows the exception a handler raises inside IPOPT (e.g. a sweep's SIGTERM -> exit status
+    143): it reports a stopped solve, a converged one (the handler ran in a function evaluation
+    IPOPT recovered from) or raises an error of its own (it ran in the callback's wrapper)."""
     received: list = []
     handler = signal.getsignal(signal.SIGTERM)
     if not callable(handler) or threading.current_thread() is not threading.main_thread():
@@ -67,8 +69,11 @@ def _signals_noted():
         return
 
     def note(signum, frame):
-        received.append((signum, handler))
-        handler(signum, frame)
+        try:
+            handler(signum, frame)
+        except BaseException:
+            received.append((signum, handler))
+            raise
 
     signal.signal(signal.SIGTERM, note)
     try:
@@ -398,15 +403,16 @@ class NLP:
         start = time.perf_counter()
         self._watch.reset()
         with _signals_noted() as received:
-            result = solver(**args)
+            try:
+                result = solver(**args)
+            finally:  # a handler's exception CasADi swallowed, or wrapped in its own: again
+                for signum, handler in received:
+                    handler(signum, None)
         wall = time.perf_counter() - start
-        self._watch.rethrow()  # Ctrl-C or a signal handler's exception in the callback
+        self._watch.rethrow()  # Ctrl-C in the callback
         stats = solver.stats()
         if stats.get("return_status") in INTERRUPTED and not self._watch.stalled:
-            # CasADi turns the exception of a signal handler into a status: raise it again
-            for signum, handler in received:
-                handler(signum, None)
-            raise KeyboardInterrupt  # Ctrl-C
+            raise KeyboardInterrupt  # Ctrl-C, which CasADi turns into a status
         x = np.asarray(result["x"]).ravel()
         g = np.asarray(result["g"]).ravel()
         violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)

@@ -3,7 +3,7 @@
 The unit of work is one (robot, gait, speed, c_P) optimization, or one start of its
 multi-start (:func:`run_task`, a picklable :class:`Task`; :func:`merge_starts` joins a point's
 starts); :class:`Executor` submits tasks and waits for any to finish. SIGTERM is turned
-into a KeyboardInterrupt (:func:`raise_interrupt`) so a study stops as on Ctrl-C, keeping
+into a KeyboardInterrupt (:class:`Interrupts`) so a study stops as on Ctrl-C, keeping
 every finished result; :meth:`Executor.close` then ends the running workers at once, with
 the compilers a worker started (each worker leads a process group of its own). Worker
 processes die with the study: each watches its parent (:func:`_watch_parent`), so a SIGKILL
@@ -276,12 +276,6 @@ def _stop(process) -> None:
     process.terminate()
 
 
-def in_main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
-
-
 class Terminated(KeyboardInterrupt):
     """SIGTERM, handled like Ctrl-C but remembered, so the exit status can say which."""
 
@@ -290,5 +284,35 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
-def raise_interrupt(signum, _frame) -> None:
-    raise Terminated(signum)
+class Interrupts:
+    """SIGTERM (and Ctrl-C, unless ignored) while a study runs: raised as :class:`Terminated`,
+    and remembered, so :meth:`check` raises it again when C code swallowed it (CasADi does
+    when a handler runs inside IPOPT's function evaluations: the solve goes on and converges,
+    and a sweep ran to its end and exit 0 after a SIGTERM). Main thread only; :meth:`restore`
+    puts the previous handlers back."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            handler = signal.getsignal(signum)
+            if signum == signal.SIGTERM or handler is signal.default_int_handler:
+                self._previous[signum] = signal.signal(signum, self._raise)
+
+    def _raise(self, signum: int, _frame) -> None:
+        self.signum = signum
+        self.check()
+
+    def check(self) -> None:
+        """Raise the interrupt received, if any (Ctrl-C as KeyboardInterrupt)."""
+        if self.signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        if self.signum is not None:
+            raise Terminated(self.signum)
+
+    def restore(self) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()

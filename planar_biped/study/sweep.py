@@ -50,10 +50,9 @@ from planar_biped.metrics import energy_metrics
 from planar_biped.model.robot import Robot, RobotSpec
 from planar_biped.study.executor import (
     Executor,
+    Interrupts,
     Task,
-    in_main_thread,
     merge_starts,
-    raise_interrupt,
     run_task,
 )
 from planar_biped.study.results import (
@@ -472,9 +471,7 @@ def _sweep(
                 advance(g, j)
 
     interrupted, signum = False, signal.SIGINT
-    previous = signal.getsignal(signal.SIGTERM)
-    if in_main_thread():
-        signal.signal(signal.SIGTERM, raise_interrupt)
+    interrupts = Interrupts()
     try:
         for g in gaits:
             for i, chain in enumerate(chains[g]):
@@ -493,16 +490,15 @@ def _sweep(
                     start_followers(g, i)
                     advance(g, i)
                 solves = len(through[g][v]) + starts - 1
-                if len(parts[(g, v)]) < solves:
-                    continue
-                solved = parts.pop((g, v))
-                results = [solved[k] for k in range(solves)]
-                task = task_of(g, v)
-                result = merge_starts(task, results)
-                record(task, result)
-                finished += 1
-                computed += 1
-                say(_progress_line(finished, total, task, result, by_key, started))
+                if len(parts[(g, v)]) == solves:
+                    solved = parts.pop((g, v))
+                    task = task_of(g, v)
+                    result = merge_starts(task, [solved[k] for k in range(solves)])
+                    record(task, result)
+                    finished += 1
+                    computed += 1
+                    say(_progress_line(finished, total, task, result, by_key, started))
+                interrupts.check()  # one that C code swallowed during the task
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)
@@ -528,13 +524,13 @@ def _sweep(
                 write_maneuvers(out, done_gaits, transition_point, say, executor, draw)
             else:
                 draw()
+            interrupts.check()
     except KeyboardInterrupt as stop:
         interrupted = True
         signum = getattr(stop, "signum", signal.SIGINT)
     finally:
         executor.close(stop=interrupted)
-        if in_main_thread():
-            signal.signal(signal.SIGTERM, previous)
+        interrupts.restore()
     result = SweepResult(out, points, transition_point, reason, computed, reused, interrupted)
     if interrupted:
         raise SweepInterrupted(result, signum)

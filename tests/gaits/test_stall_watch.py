@@ -88,3 +88,32 @@ def test_a_sigterm_during_a_solve_raises_its_handlers_exception(delay: float) ->
     finally:
         timer.cancel()
         signal.signal(signal.SIGTERM, previous)
+
+
+def test_a_handlers_exception_swallowed_in_the_solve_is_raised_after_it(monkeypatch) -> None:
+    """CasADi can swallow a signal handler's exception where IPOPT recovers from a failed
+    evaluation, and the solve then converges: the exception is raised after it all the same
+    (a CI run's sweep went on to its end and exit 0 after a SIGTERM)."""
+    problem = problem_for("human_five_link", "walking")
+    problem.solve(2.0, c_P=DEFAULT_C_P)
+    swallowed = []
+
+    def swallowing(self, x, lam_g):
+        if not swallowed:
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)  # the handler runs here, and raises
+            except Stop:
+                swallowed.append(1)
+        return False
+
+    def handler(signum, frame):
+        raise Stop
+
+    monkeypatch.setattr(StallWatch, "_stalled", swallowing)
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        with pytest.raises(Stop):
+            problem.solve(2.0, c_P=DEFAULT_C_P)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert swallowed  # the exception was swallowed inside the solve, and raised after it

@@ -158,6 +158,36 @@ def test_walking_is_reused_whatever_the_shortest_flight_and_sweep_json_records_i
         _sweep_at_2(tmp_path)
 
 
+def test_an_interrupt_swallowed_by_c_code_still_stops_the_sweep(tmp_path, monkeypatch) -> None:
+    """A SIGTERM whose exception C code swallowed (CasADi does inside IPOPT's evaluations)
+    stops the sweep after the task it landed in; the points finished are kept."""
+    from planar_biped.study import sweep
+    from planar_biped.study.results import SweepInterrupted
+
+    ran = []
+
+    def swallowing(task):
+        if len(ran) == 3:  # the fourth of seven tasks: the one that completes 1.8 m/s
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+            except KeyboardInterrupt:
+                pass
+        ran.append(task.speed)
+        return sweep.run_task.__wrapped__(task)
+
+    swallowing.__wrapped__ = sweep.run_task
+    monkeypatch.setattr(sweep, "run_task", swallowing)
+    with pytest.raises(SweepInterrupted) as stop:
+        run_sweep(tmp_path, speeds=[1.8, 1.9, 2.0], gaits=["walking"], figures=False,
+                  progress=lambda _: None)  # fmt: skip
+    assert stop.value.signum == signal.SIGTERM
+    assert len(ran) == 4  # no task after the one the signal landed in
+    kept = [p.speed for p in stop.value.result.points["walking"] if p.converged]
+    assert kept == [1.8]  # the point it completed is kept
+    assert [p.name for p in (tmp_path / "gaits").glob("walking_*.json")] == ["walking_1.800.json"]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler put back
+
+
 def _ctrl_c_default() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
