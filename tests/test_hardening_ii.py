@@ -265,19 +265,23 @@ def _alive(pid: int) -> bool:
 
 
 def _sweep_with_workers(out: Path) -> tuple[subprocess.Popen, set[int]]:
-    # 17 walking speeds: long enough to be interrupted in its gait loop (one takes ~1 s)
-    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.0:2.6:0.1",
+    """A two-job sweep caught in its gait loop: workers started and a first gait written.
+    33 walking speeds (66 solves of 0.1-0.3 s): seconds of loop left after the first gait
+    even on a fast machine (a fixed 2 s wait once left a 17-speed sweep nearly done)."""
+    cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.0:2.6:0.05",
            "--gaits", "walking", "--jobs", "2", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(
         cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(), text=True
     )
-    deadline = time.time() + 120
+    deadline = time.time() + 300
     kids: set[int] = set()
-    while time.time() < deadline and len(kids) < 4:  # forkserver, tracker, two workers
-        time.sleep(0.5)
+    while time.time() < deadline and proc.poll() is None and (
+        len(kids) < 4 or not list((out / "gaits").glob("walking_*.json"))
+    ):  # forkserver, tracker, two workers
+        time.sleep(0.05)
         kids = _descendants(proc.pid)
     assert len(kids) >= 4, f"the workers did not start: {kids}"
-    time.sleep(2.0)
+    assert list((out / "gaits").glob("walking_*.json")), "no gait finished in 300 s"
     return proc, _descendants(proc.pid)
 
 

@@ -69,7 +69,7 @@ def test_an_exception_raised_in_the_callback_leaves_the_solve(monkeypatch) -> No
     assert len(calls) == 5  # stopped at the check that raised
 
 
-@pytest.mark.parametrize("delay", [0.02, 0.2, 0.4])
+@pytest.mark.parametrize("delay", [0.02, 0.1, 0.25])
 def test_a_sigterm_during_a_solve_raises_its_handlers_exception(delay: float) -> None:
     """Wherever the signal lands (IPOPT's callback or CasADi's own check), the handler's
     exception leaves the solve: it is never swallowed as a stopped or failed solve."""
