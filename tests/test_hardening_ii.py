@@ -275,8 +275,10 @@ def _sweep_with_workers(out: Path) -> tuple[subprocess.Popen, set[int]]:
     )
     deadline = time.time() + 300
     kids: set[int] = set()
-    while time.time() < deadline and proc.poll() is None and (
-        len(kids) < 4 or not list((out / "gaits").glob("walking_*.json"))
+    while (
+        time.time() < deadline
+        and proc.poll() is None
+        and (len(kids) < 4 or not list((out / "gaits").glob("walking_*.json")))
     ):  # forkserver, tracker, two workers
         time.sleep(0.05)
         kids = _descendants(proc.pid)
