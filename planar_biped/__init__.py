@@ -5,14 +5,8 @@ model, minimum electric cost of transport (Römer, Bauer, Fidlin), and the walk-
 transition speed. See README.md and docs/.
 """
 
-import os
 from importlib import import_module
 from typing import Any
-
-# The NLPs' linear systems are small: OpenMP threads only oversubscribe the cores (a failing
-# running solve spent 60 % of its time in the kernel with 2 threads, 2.2x slower than with 1).
-# Set before CasADi's IPOPT/MUMPS or NumPy's BLAS start their threads; a user's value stays.
-os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.errors import (
@@ -35,21 +29,22 @@ _LAZY = {
     "load_robot": "planar_biped.model.robot",
     "shipped_robots": "planar_biped.model.shipped",
     "Leg": "planar_biped.model.topology",
-    "simulate": "planar_biped.simulate",
+    "simulate": "planar_biped.sim.closed_loop",
     "run_sweep": "planar_biped.study.sweep",
     "optimize_transition": "planar_biped.gaits.transition",
     "Sequence": "planar_biped.sequence",
     "load_sequence": "planar_biped.sequence",
     "save_sequence": "planar_biped.sequence",
-    "simulate_sequence": "planar_biped.sequence_simulate",
+    "simulate_sequence": "planar_biped.sim.sequence_loop",
     "viz": "planar_biped.viz",
+    "plots": "planar_biped.viz.plots",
 }
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         module = import_module(_LAZY[name])
-        value = module if name == "viz" else getattr(module, name)
+        value = module if name in ("viz", "plots") else getattr(module, name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'planar_biped' has no attribute {name!r}")
@@ -76,6 +71,7 @@ __all__ = [
     "load_sequence",
     "optimize_gait",
     "optimize_transition",
+    "plots",
     "run_sweep",
     "save_gait",
     "save_sequence",

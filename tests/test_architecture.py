@@ -7,6 +7,7 @@ Imports are read from the source (top-level and function-level ``import`` statem
 from __future__ import annotations
 
 import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,16 +17,19 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "planar_biped"
 
 # layer of each subpackage / top-level module: a module imports only its own layer or lower
+# (docs/architecture.md draws the same picture)
 LAYERS = {
     "errors": 0, "files": 0, "progress": 0, "defaults": 0, "paper": 0, "metrics": 0,
     "model": 1,
     "hzd": 2, "gait": 2, "sequence": 2,
-    "gaits": 3, "controller": 3, "simulate": 3, "sequence_simulate": 3, "sequence_plots": 3,
-    "sequence_replay": 3,
-    "plots": 3, "meshcat_html": 3, "frames": 3, "viz": 3,
-    "study": 4,
-    "commands": 5, "study_commands": 5, "cli": 5, "__init__": 5,
+    "nlp": 3,
+    "gaits": 4, "collocation": 4, "sim": 4, "viz": 4,
+    "validate": 5, "study": 5,
+    "cli": 6, "__init__": 6,
 }  # fmt: skip
+TOP_LEVEL_MODULES = 8  # at most, besides __init__ (issue 37: only what every layer uses)
+MODULE_LINES = 400
+FUNCTION_LINES = 80
 
 
 def _unit(module: str) -> str:
@@ -35,26 +39,21 @@ def _unit(module: str) -> str:
 
 
 def _imports(path: Path) -> set[str]:
-    """planar_biped modules imported by a source file, outside ``if TYPE_CHECKING:``."""
+    """planar_biped modules imported by a source file: top level, in functions and under
+    ``if TYPE_CHECKING:`` alike (a type-only import is a dependency too, and hides cycles)."""
     tree = ast.parse(path.read_text())
-    skipped = {
-        id(node)
-        for block in ast.walk(tree)
-        if isinstance(block, ast.If) and "TYPE_CHECKING" in ast.unparse(block.test)
-        for node in ast.walk(block)
-    }
     out = set()
     for node in ast.walk(tree):
-        if id(node) in skipped:
-            continue
         if (
             isinstance(node, ast.ImportFrom)
             and node.module
             and node.module.startswith("planar_biped")
         ):
             names = [f"{node.module}.{a.name}" for a in node.names]
-            out |= {n for n in names if (PACKAGE.parent / (n.replace(".", "/") + ".py")).is_file()}
-            out.add(node.module)
+            modules = {
+                n for n in names if (PACKAGE.parent / (n.replace(".", "/") + ".py")).is_file()
+            }
+            out |= modules or {node.module}  # ``from pkg import module`` depends on the module
         elif isinstance(node, ast.Import):
             out |= {a.name for a in node.names if a.name.startswith("planar_biped")}
     return out
@@ -106,19 +105,57 @@ def test_no_import_cycle() -> None:
 
 
 def test_the_cycle_test_can_fail(tmp_path: Path) -> None:
-    """The parser sees imports inside functions (the lazy ones), not TYPE_CHECKING ones."""
+    """The parser sees imports inside functions (the lazy ones) and TYPE_CHECKING ones."""
     source = tmp_path / "m.py"
     source.write_text(
         "from typing import TYPE_CHECKING\n"
         "def f():\n    from planar_biped.study import sweep\n"
         "if TYPE_CHECKING:\n    from planar_biped.cli import main\n"
     )
-    assert _imports(source) == {"planar_biped.study", "planar_biped.study.sweep"}
+    assert _imports(source) == {
+        "planar_biped.study.sweep",
+        "planar_biped.cli",
+    }
 
 
-@pytest.mark.parametrize("module", ["planar_biped.simulate", "planar_biped.controller"])
+@pytest.mark.parametrize("module", ["planar_biped.sim.closed_loop", "planar_biped.sim.controller"])
 def test_the_full_order_simulation_does_not_load_casadi(module: str) -> None:
     """The independent closed loop runs on Pinocchio alone (no CasADi, no optimizer)."""
     code = f"import sys, {module}; print('casadi' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_top_level_holds_only_what_every_layer_uses() -> None:
+    """At most eight modules beside the subpackages: a reader finds the rest by its folder."""
+    flat = [p.stem for p in PACKAGE.glob("*.py") if p.stem != "__init__"]
+    assert len(flat) <= TOP_LEVEL_MODULES, sorted(flat)
+
+
+def test_no_module_or_function_is_too_long() -> None:
+    """Modules of at most 400 lines and functions of at most 80: one job each."""
+    long = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        source = path.read_text()
+        name = path.relative_to(PACKAGE)
+        if source.count("\n") > MODULE_LINES:
+            long.append(f"{name}: {source.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > FUNCTION_LINES:
+                    long.append(f"{name}::{node.name}: {lines} lines")
+    assert not long, long
+
+
+def test_importing_the_package_changes_no_environment_variable() -> None:
+    """No side effect on import: a notebook's NumPy keeps the threads the user gave it."""
+    code = (
+        "import os; before = dict(os.environ); import planar_biped, planar_biped.cli; "
+        "print(sorted(set(os.environ.items()) ^ set(before.items())))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
+    )
+    assert out.stdout.strip() == "[]"

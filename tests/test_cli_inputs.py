@@ -14,8 +14,7 @@ from pathlib import Path
 import pytest
 from support.gaits import optimal_gait
 
-from planar_biped import commands
-from planar_biped.cli import main
+from planar_biped.cli import commands, main
 from planar_biped.gait import save_gait
 from planar_biped.model.humanoids import example_robot_data_dir
 

@@ -32,12 +32,12 @@ from planar_biped.cli import main
 from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.errors import BadInput, OptimizationFailed, RobotModelError
 from planar_biped.gait import save_gait
-from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.optimize import optimize_gait, problem_for
-from planar_biped.gaits.stall_watch import STALLED
 from planar_biped.gaits.stance import limit_checks, stance_in_time
 from planar_biped.model.robot import Robot
-from planar_biped.simulate import GaitSimulator, simulate
+from planar_biped.nlp.program import NLP
+from planar_biped.nlp.stall_watch import STALLED
+from planar_biped.sim.closed_loop import GaitSimulator, simulate
 from planar_biped.study.executor import Task, run_task
 from planar_biped.study.sweep import (
     LOCK_FILE,

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from support.gaits import optimal_gait
 
-from planar_biped.plots import LEG_LABELS, PART_LABELS, impact_figure, parts_figure
 from planar_biped.study.results import Point
+from planar_biped.viz.plots import LEG_LABELS, PART_LABELS, impact_figure, parts_figure
 
 SPEEDS = (1.8, 2.0, 2.2)  # [m/s]
 

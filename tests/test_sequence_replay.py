@@ -13,7 +13,7 @@ from planar_biped.gait import robot_of
 from planar_biped.gaits.optimize import optimize_gait
 from planar_biped.gaits.transition import optimize_transition
 from planar_biped.sequence import save_sequence
-from planar_biped.sequence_replay import sequence_frames
+from planar_biped.viz.sequence_replay import sequence_frames
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ from support.gaits import optimal_gait
 from planar_biped.cli import main
 from planar_biped.gait import save_gait
 from planar_biped.model.robot import load_robot
-from planar_biped.simulate import simulate
+from planar_biped.sim.closed_loop import simulate
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ from support.independent import (
 from planar_biped.cli import main
 from planar_biped.gaits.transition import optimize_transition
 from planar_biped.sequence import load_sequence, save_sequence
-from planar_biped.sequence_simulate import simulate_sequence
+from planar_biped.sim.sequence_loop import simulate_sequence
 
 pytestmark = pytest.mark.slow
 
@@ -232,7 +232,7 @@ def test_the_orbit_guess_is_solved_as_a_constructed_start(monkeypatch: pytest.Mo
     """The transition is solved from the guess built from the two orbits with IPOPT's options
     for a constructed start (GUESS), on the fine quadrature at once (the coarse quadrature is
     the fallback of a failed solve)."""
-    from planar_biped.gaits.nlp import NLP
+    from planar_biped.nlp.program import NLP
 
     runs: list[bool] = []
     solve = NLP.solve

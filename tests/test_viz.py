@@ -139,7 +139,7 @@ def test_synthetic_gait_is_a_step_of_the_stated_length(gait_path, robot):
 
 def test_steps_of_tiles_steps_with_swapped_legs_and_shifted_x(gait_path, robot):
     """Step k is step 0 shifted k*step_length in x and k*step_duration in time, legs swapped."""
-    from planar_biped.frames import steps_of
+    from planar_biped.viz.frames import steps_of
 
     gait = load_gait(gait_path)
     steps, fps = 4, 30
@@ -166,7 +166,7 @@ def test_steps_of_tiles_steps_with_swapped_legs_and_shifted_x(gait_path, robot):
 
 def test_steps_of_slowdown_gives_more_frames_of_the_same_motion(gait_path, robot):
     """slowdown=2 samples gait time twice as densely; the motion itself is unchanged."""
-    from planar_biped.frames import steps_of
+    from planar_biped.viz.frames import steps_of
 
     gait = load_gait(gait_path)
     fast = steps_of(gait, 2, fps=30, robot=robot)
@@ -177,7 +177,7 @@ def test_steps_of_slowdown_gives_more_frames_of_the_same_motion(gait_path, robot
 
 def test_steps_of_rejects_bad_arguments(gait_path, robot):
     """steps < 1 or a non-positive fps is a one-line BadInput."""
-    from planar_biped.frames import steps_of
+    from planar_biped.viz.frames import steps_of
 
     gait = load_gait(gait_path)
     with pytest.raises(BadInput, match="steps"):
@@ -231,9 +231,9 @@ def test_grf_arrow_points_along_the_force_with_1mm_per_newton(tmp_path, robot):
     """A vertical 784.8 N force gives a 0.7848 m vertical shaft starting at the stance foot."""
     import meshcat
 
-    from planar_biped.frames import steps_of
-    from planar_biped.meshcat_html import RecordingWindow
-    from planar_biped.viz import _build_scene
+    from planar_biped.viz.frames import steps_of
+    from planar_biped.viz.meshcat_html import RecordingWindow
+    from planar_biped.viz.meshcat_viewer import _build_scene
 
     gait = load_gait(synthetic_gait(tmp_path, grf=np.array([0.0, 784.8])))
     frames = steps_of(gait, 1, robot=robot)
@@ -291,7 +291,7 @@ def test_cli_replay_bad_gait_file_exits_2(tmp_path, capsys):
 
 def test_cli_replay_live_starts_and_stops_the_server(gait_path, monkeypatch, capsys):
     """Without --html the CLI starts meshcat-server, prints its URL and stops it on Ctrl-C."""
-    from planar_biped import commands
+    from planar_biped.cli import commands
 
     def interrupt() -> None:
         raise KeyboardInterrupt

@@ -17,9 +17,6 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from planar_biped.gaits.compiled import compiled_function
-from planar_biped.gaits.kernel_form import NodeKernel
-from planar_biped.gaits.nlp import NLP
 from planar_biped.gaits.stance import (
     HEIGHT_TOLERANCE,
     ImposedLimits,
@@ -34,6 +31,9 @@ from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
 from planar_biped.model.functions import at_samples, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
+from planar_biped.nlp.compiled import compiled_function
+from planar_biped.nlp.kernel_form import NodeKernel
+from planar_biped.nlp.program import NLP
 
 if TYPE_CHECKING:
     from planar_biped.hzd.orbits import RunningOrbit

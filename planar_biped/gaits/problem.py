@@ -1,7 +1,7 @@
 """What the walking and running NLPs share: the touchdown with the HZD invariance conditions,
 solving at a speed, and sampling the result.
 
-A subclass builds ``self.nlp`` (:class:`~planar_biped.gaits.nlp.NLP`) and ``self.outputs`` (a
+A subclass builds ``self.nlp`` (:class:`~planar_biped.nlp.program.NLP`) and ``self.outputs`` (a
 function of the variables and parameters whose outputs include every field of its orbit
 dataclass, ``cot`` and the slack integrands), and provides ``guess(speed)`` and the
 ``sample(problem, orbit, solution, ...)`` that turns an orbit into a gait.
@@ -26,9 +26,6 @@ import numpy as np
 from planar_biped.defaults import MIN_IMPULSE
 from planar_biped.errors import BadInput
 from planar_biped.gait import Gait
-from planar_biped.gaits.compiled import load_kernels
-from planar_biped.gaits.kernel_form import NodeKernel, split_terms
-from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.stance import (
     LIMIT_TOLERANCE,
     ImposedLimits,
@@ -42,6 +39,9 @@ from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
+from planar_biped.nlp.compiled import load_kernels
+from planar_biped.nlp.kernel_form import NodeKernel, split_terms
+from planar_biped.nlp.program import NLP, Solution
 
 LIMIT_SLACK = 1e-9  # [rad], [effort]: a relaxed optimum within this of the URDF limits keeps them
 EFFORT_RETRIES = 3  # re-solves with the nodes' effort bound tightened by the dense overshoot

@@ -29,15 +29,6 @@ from planar_biped.defaults import (
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    MIN_FLIGHT_SAMPLES,
-    assemble,
-    impact_metrics,
-    torques,
-    trajectory_of,
-)
 from planar_biped.gaits.flight import (
     flight_checks,
     flight_kernel,
@@ -45,7 +36,6 @@ from planar_biped.gaits.flight import (
     flight_samples,
     flight_terms,
 )
-from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
     GaitProblem,
     constrain_impulse,
@@ -80,6 +70,16 @@ from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.impact import running_touchdown
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import characteristic_momentum
+from planar_biped.nlp.assemble import (
+    DENSE_SAMPLES,
+    FILE_SAMPLES,
+    MIN_FLIGHT_SAMPLES,
+    assemble,
+    impact_metrics,
+    torques,
+    trajectory_of,
+)
+from planar_biped.nlp.program import NLP, Solution
 
 
 class RunningProblem(GaitProblem):

@@ -26,9 +26,6 @@ import numpy as np
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed, RobotModelError
-from planar_biped.gaits.compiled import compiled_function
-from planar_biped.gaits.kernel_form import NodeKernel, split_terms
-from planar_biped.gaits.nlp import NLP
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
@@ -36,6 +33,9 @@ from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import at_samples, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales, characteristic_momentum
+from planar_biped.nlp.compiled import compiled_function
+from planar_biped.nlp.kernel_form import NodeKernel, split_terms
+from planar_biped.nlp.program import NLP
 
 FORCE_TOLERANCE = 1e-4  # [m g] dense check of the ground force and friction cone
 HEIGHT_TOLERANCE = 1e-4  # [m] dense check: a foot below the ground

@@ -29,7 +29,7 @@ m g times the distance they cover, comparable with the periodic gaits' cot.
 
 Like the gaits' NLPs it has two forms (``PLANAR_BIPED_NLP``): by default each stance's nodes
 and ends and each flight's nodes are the periodic gaits' compiled kernels
-(:mod:`planar_biped.gaits.kernel_form`; their inputs linear in the variables, so a stance's
+(:mod:`planar_biped.nlp.kernel_form`; their inputs linear in the variables, so a stance's
 start, its second Bézier points and the points fixed by the target orbit are lifted), and an
 impact between two steps is running's touchdown kernel (pitch and velocity lifted);
 ``condensed`` is one SX graph differentiated whole. The walk -> run step at 1.8 m/s takes 4 s
@@ -55,9 +55,7 @@ from planar_biped.defaults import (
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.compiled import load_kernels
 from planar_biped.gaits.flight import flight_kernel, flight_node_terms, flight_terms
-from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
     check_form,
     constrain_impulse,
@@ -83,6 +81,8 @@ from planar_biped.hzd.zero_dynamics import FlightZeroDynamics, StanceZeroDynamic
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales, characteristic_momentum
+from planar_biped.nlp.compiled import load_kernels
+from planar_biped.nlp.program import NLP, Solution
 
 DIRECTIONS = ("walk_to_run", "run_to_walk")
 # Gauss nodes of a transition stance: more than the periodic gaits' 30, since a transition
@@ -467,10 +467,10 @@ class TransitionProblem:
         a coarser problem); returns the raw solution and the named outputs at its point.
 
         The guess from the two orbits is a constructed start, solved with IPOPT's options for
-        one (:data:`~planar_biped.gaits.nlp.GUESS`, as the gaits' default guesses): on the
+        one (:data:`~planar_biped.nlp.program.GUESS`, as the gaits' default guesses): on the
         coarse quadrature at 1.8 and 2 m/s, in 1 and 2 steps, both directions, the same
         sequences (cot within 1e-8) in 23-55 instead of 41-359 iterations. A coarser
-        solution is a solution's point (:data:`~planar_biped.gaits.nlp.COLD`)."""
+        solution is a solution's point (:data:`~planar_biped.nlp.program.COLD`)."""
         params = {**Boundary.between(source, target).values(), "c_P": c_P, "mu": mu}
         x0 = self.guess(source, target, params) if start is None else self.with_slack(start, params)
         solution = self.nlp.solve(x0, params, guessed=start is None)

@@ -18,15 +18,6 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from planar_biped.gaits.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    MIN_FLIGHT_SAMPLES,
-    impact_metrics,
-    knee_checks,
-    torques,
-    trajectory_of,
-)
 from planar_biped.gaits.flight import flight_checks, flight_samples
 from planar_biped.gaits.stance import (
     FORCE_TOLERANCE,
@@ -37,13 +28,22 @@ from planar_biped.gaits.stance import (
 )
 from planar_biped.metrics import energy_metrics
 from planar_biped.model.impact import running_touchdown, walking_impact
+from planar_biped.nlp.assemble import (
+    DENSE_SAMPLES,
+    FILE_SAMPLES,
+    MIN_FLIGHT_SAMPLES,
+    impact_metrics,
+    knee_checks,
+    torques,
+    trajectory_of,
+)
 from planar_biped.sequence import Sequence, TransitionStep, provenance
 
 if TYPE_CHECKING:
     from planar_biped.gait import Gait
-    from planar_biped.gaits.nlp import Solution
     from planar_biped.gaits.transition_problem import TransitionProblem
     from planar_biped.model.robot import Robot
+    from planar_biped.nlp.program import Solution
 
 # [m, rad] and [m/s, rad/s]: the sampled transition against the orbits it joins. The
 # optimizer meets the matching exactly on its quadrature; the dense time integration of the

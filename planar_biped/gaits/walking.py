@@ -33,15 +33,6 @@ from planar_biped.defaults import (
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    assemble,
-    impact_metrics,
-    torques,
-    trajectory_of,
-)
-from planar_biped.gaits.nlp import NLP, Solution
 from planar_biped.gaits.problem import (
     IMPACT_TERMS,
     GaitProblem,
@@ -73,6 +64,15 @@ from planar_biped.metrics import energy_metrics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.impact import walking_impact
 from planar_biped.model.robot import Robot
+from planar_biped.nlp.assemble import (
+    DENSE_SAMPLES,
+    FILE_SAMPLES,
+    assemble,
+    impact_metrics,
+    torques,
+    trajectory_of,
+)
+from planar_biped.nlp.program import NLP, Solution
 
 
 class WalkingProblem(GaitProblem):

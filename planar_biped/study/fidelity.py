@@ -122,7 +122,7 @@ def _write(out: Path, rows: list[dict], c_P: float, speeds: list[float]) -> None
     doc = {"c_P": c_P, "speeds": speeds, "variants": rows}
     atomic_write_text(out / "fidelity.json", json.dumps(doc, indent=1) + "\n")
     atomic_write_text(out / "fidelity.md", fidelity_table(rows, c_P))
-    from planar_biped.plots import fidelity_figure, save_png
+    from planar_biped.viz.plots import fidelity_figure, save_png
 
     save_png(fidelity_figure(rows, PAPER_TRANSITION_SPEED), out / "fidelity.png")
 

@@ -514,7 +514,7 @@ def _sweep(
 
             def draw() -> None:
                 if figures:
-                    from planar_biped.plots import sweep_figures
+                    from planar_biped.viz.plots import sweep_figures
 
                     sweep_figures(out, points, done_gaits, transition_point, model)
 

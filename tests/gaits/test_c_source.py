@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from planar_biped.gaits import c_source, compiled
+from planar_biped.nlp import c_source, compiled
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
 

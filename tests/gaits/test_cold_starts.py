@@ -3,7 +3,7 @@
 IPOPT's adaptive barrier switched to its monotone mode on the way from the default running
 guess and then wandered for 1000 iterations at 2 of the 11 speeds (human at 2.1 and 2.4 m/s,
 RABBIT at 2.2 and 2.5 m/s Froude-scaled on an AMD EPYC; other CPUs fail at other speeds):
-:data:`~planar_biped.gaits.nlp.GUESS` keeps the adaptive mode.
+:data:`~planar_biped.nlp.program.GUESS` keeps the adaptive mode.
 """
 
 from __future__ import annotations

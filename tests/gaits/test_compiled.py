@@ -19,7 +19,7 @@ from support.states import HUMAN_URDF
 
 LOAD = """
 import json, sys
-from planar_biped.gaits.compiled import load_kernel
+from planar_biped.nlp.compiled import load_kernel
 from planar_biped.gaits.stance import stance_kernel
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions
@@ -115,10 +115,10 @@ def test_without_a_compiler_the_uncompiled_kernel_with_one_notice(tmp_path: Path
 def test_compiling_can_be_switched_off(
     robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from planar_biped.gaits.compiled import load_kernel
     from planar_biped.gaits.stance import stance_kernel
     from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
     from planar_biped.model.functions import RobotFunctions
+    from planar_biped.nlp.compiled import load_kernel
 
     monkeypatch.setenv("PLANAR_BIPED_COMPILE", "0")
     monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
@@ -134,9 +134,9 @@ def test_a_sampling_function_compiles_to_the_same_numbers(
     bit for bit, at 40 random phases and Bézier points; a second load reuses the library."""
     import numpy as np
 
-    from planar_biped.gaits.compiled import load_functions
     from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
     from planar_biped.model.functions import RobotFunctions
+    from planar_biped.nlp.compiled import load_functions
 
     monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
     monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
@@ -157,9 +157,9 @@ def test_a_sampling_function_compiles_to_the_same_numbers(
 def test_without_a_compiler_a_sampling_function_stays_uncompiled(
     robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from planar_biped.gaits.compiled import load_functions
     from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
     from planar_biped.model.functions import RobotFunctions
+    from planar_biped.nlp.compiled import load_functions
 
     monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
     monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))

@@ -104,8 +104,8 @@ def test_the_objective_evaluates_only_the_kernels_it_uses() -> None:
 def test_inlining_follows_kernel_calls_added_later() -> None:
     """An expression inlined after more kernel calls were added uses their formulas too (the
     expanded formulas are kept per call): x**2 + sin(x) at each of two nodes."""
-    from planar_biped.gaits.kernel_form import NodeKernel
-    from planar_biped.gaits.nlp import NLP
+    from planar_biped.nlp.kernel_form import NodeKernel
+    from planar_biped.nlp.program import NLP
 
     u, p = ca.SX.sym("u"), ca.SX.sym("p", 1)
     kernel = NodeKernel.of("toy", u, p, ca.SX(0, 1), ca.vertcat(u**2, ca.sin(u)), [], [], [])

@@ -51,7 +51,7 @@ def test_random_starts_get_a_bounded_number_of_iterations(monkeypatch: pytest.Mo
     """Every IPOPT run of a random start is capped at RANDOM_START_ITERATIONS (a start far from
     any gait used to run 1000 iterations); the warm or default start is not. Both are
     constructed guesses (IPOPT's GUESS options)."""
-    from planar_biped.gaits.nlp import NLP
+    from planar_biped.nlp.program import NLP
 
     runs: list[tuple[int | None, bool]] = []
     solve = NLP.solve

@@ -17,7 +17,7 @@ from planar_biped.gaits.optimize import problem_for
 from planar_biped.hzd.bezier import bezier
 from planar_biped.model.dynamics import flight_dynamics
 from planar_biped.model.robot import load_robot
-from planar_biped.simulate import simulate
+from planar_biped.sim.closed_loop import simulate
 
 pytestmark = pytest.mark.slow  # the cold running optimization takes ~30-60 s here
 

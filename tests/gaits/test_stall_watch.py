@@ -12,7 +12,7 @@ import pytest
 
 from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.gaits.optimize import problem_for
-from planar_biped.gaits.stall_watch import STALL_CHECKS, StallWatch
+from planar_biped.nlp.stall_watch import STALL_CHECKS, StallWatch
 
 
 def _iterate(watch: StallWatch, x: np.ndarray, lam_g: np.ndarray) -> int:

@@ -223,7 +223,7 @@ def test_foreign_walking_equals_the_human_optimum(foreign_gait) -> None:
 @pytest.mark.slow
 def test_foreign_simulation_reproduces_the_orbit(foreign_gait) -> None:
     """The full-order closed loop (-y knees included) reproduces the HZD orbit over 3 steps."""
-    from planar_biped.simulate import simulate
+    from planar_biped.sim.closed_loop import simulate
 
     result = simulate(foreign_gait, steps=3, eigenvalues=False)
     assert not result.failure, result.failure

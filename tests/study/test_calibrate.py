@@ -6,8 +6,8 @@ import pytest
 
 import planar_biped.study.calibrate as calibrate_module
 from planar_biped.errors import BadInput
-from planar_biped.plots import transition_cp_figure
 from planar_biped.study.calibrate import calibrate
+from planar_biped.viz.plots import transition_cp_figure
 
 
 class _FakeGait:

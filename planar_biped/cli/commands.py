@@ -3,7 +3,7 @@
 Thin: each checks its options (BadInput, exit 2), calls the library, prints what it did, and
 its last line says where its files are. Long commands report on stderr through
 :class:`~planar_biped.progress.Progress`; the study commands are in
-:mod:`planar_biped.study_commands`. Heavy modules are imported inside the commands, so
+:mod:`planar_biped.cli.study_commands`. Heavy modules are imported inside the commands, so
 ``--help`` and small commands start fast.
 """
 
@@ -236,7 +236,7 @@ def simulate(args: argparse.Namespace) -> int:
 
     from planar_biped.gait import load_gait, robot_of
     from planar_biped.sequence import is_sequence_file
-    from planar_biped.simulate import simulate
+    from planar_biped.sim.closed_loop import simulate
 
     if not math.isfinite(args.perturb) or args.perturb < 0:
         raise BadInput(f"--perturb must be a non-negative number, got {args.perturb}")
@@ -275,7 +275,7 @@ def simulate_sequence(args: argparse.Namespace) -> int:
     from planar_biped.files import atomic_write_text
     from planar_biped.gait import robot_of
     from planar_biped.sequence import load_sequence
-    from planar_biped.sequence_simulate import simulate_sequence
+    from planar_biped.sim.sequence_loop import simulate_sequence
 
     if args.report:
         _check_writable(args.report, "--report")
@@ -359,7 +359,7 @@ def replay_sequence(args: argparse.Namespace) -> int:
 
     from planar_biped.gait import robot_of
     from planar_biped.sequence import load_sequence
-    from planar_biped.sequence_replay import replay_sequence as replay_frames
+    from planar_biped.viz.sequence_replay import replay_sequence as replay_frames
 
     if args.html is None:
         raise BadInput("replay of a sequence file writes an HTML file: give --html FILE")

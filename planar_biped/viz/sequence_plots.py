@@ -1,7 +1,7 @@
 """The transition figure: centre-of-mass height and trunk pitch through gait A -> transition ->
 gait B, from the planned motion of a sequence file, the phases shaded.
 
-    python -m planar_biped.sequence_plots SEQ.json OUT.png [--before N] [--after M]
+    python -m planar_biped.viz.sequence_plots SEQ.json OUT.png [--before N] [--after M]
 
 writes the figure (``docs/transition_maneuver.png`` is ``--before 3 --after 3`` of the 2 m/s
 walk -> run sequence). Times in [s], heights in [m], the pitch in [deg].
@@ -87,7 +87,7 @@ def transition_figure(sequence: Sequence, robot: Robot, *, before: int = 3, afte
 
 def main(argv: Args[str] | None = None) -> int:
     """Write the figure of a sequence file; exit status 0."""
-    parser = argparse.ArgumentParser(prog="python -m planar_biped.sequence_plots")
+    parser = argparse.ArgumentParser(prog="python -m planar_biped.viz.sequence_plots")
     parser.add_argument("sequence", help="sequence file (planar_biped.sequence)")
     parser.add_argument("out", help="PNG to write")
     parser.add_argument("--before", type=int, default=3, help="steps of the first gait")

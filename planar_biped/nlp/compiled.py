@@ -1,8 +1,8 @@
 """Compiled kernels, cached per user: C generated once, built by the system compiler, loaded.
 
-:func:`load_kernel` turns a :class:`~planar_biped.gaits.kernel_form.NodeKernel` (the stance
+:func:`load_kernel` turns a :class:`~planar_biped.nlp.kernel_form.NodeKernel` (the stance
 zero dynamics at one node) into the same kernel evaluated by a shared library:
-:mod:`~planar_biped.gaits.c_source` writes C for its value, Jacobian and Hessian (0.45-1.2
+:mod:`~planar_biped.nlp.c_source` writes C for its value, Jacobian and Hessian (0.45-1.2
 MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0 in 1-3 s
 (:func:`load_kernels`: a problem's kernels in parallel), and the library is kept in
 the user's cache directory (``$PLANAR_BIPED_CACHE_DIR``, else
@@ -43,8 +43,8 @@ import casadi as ca
 import numpy as np
 
 from planar_biped.files import cache_dir, package_version
-from planar_biped.gaits import c_source
-from planar_biped.gaits.kernel_form import NodeKernel
+from planar_biped.nlp import c_source
+from planar_biped.nlp.kernel_form import NodeKernel
 
 # -O1 would evaluate CasADi's generated Hessians 3.5x faster than -O0, but takes 16 s instead of
 # 2 s to build them; c_source's code at -O0 is 2-2.5x faster than CasADi's and builds in 1-3 s
@@ -64,7 +64,7 @@ def compiler() -> list[str]:
 
 
 def source(function: ca.Function) -> str:
-    """The C source of one of a kernel's functions (:mod:`planar_biped.gaits.c_source`;
+    """The C source of one of a kernel's functions (:mod:`planar_biped.nlp.c_source`;
     CasADi's generator for an operation it lacks)."""
     try:
         return c_source.source([function])

@@ -24,7 +24,7 @@ H_xc, H_cc have rows only for the terms O uses nonlinearly (of the 15 terms of a
 the two that the step's span multiplies), so G enters the Hessian through those rows alone.
 
 K's three functions are the same at every node (``map``), so their code is small and compiled
-once (:mod:`planar_biped.gaits.compiled`); the outer function is cheap."""
+once (:mod:`planar_biped.nlp.compiled`); the outer function is cheap."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Replay a gait sequence in meshcat: N steps of one gait, the transition, M steps of the other.
 
-One offline HTML page (:mod:`planar_biped.meshcat_html`), as for a gait. The steps follow each
+One offline HTML page (:mod:`planar_biped.viz.meshcat_html`), as for a gait. The steps follow each
 other as in the closed loop: the legs' roles swap every step, each step starts where the last
 one ended (x shifted by the step lengths, time by the step durations); the page's status line
 says which part (walking, transition k, running), the phase and the speed.
@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 
 from planar_biped.errors import BadInput
-from planar_biped.frames import Frames, steps_of
 from planar_biped.gait import Gait
 from planar_biped.model.robot import Robot
 from planar_biped.sequence import Sequence
-from planar_biped.viz import GRF_SCALE, Replay, record
+from planar_biped.viz.frames import Frames, steps_of
+from planar_biped.viz.meshcat_viewer import GRF_SCALE, Replay, record
 
 
 def _plan(sequence: Sequence, before: int, after: int) -> list[tuple[str, Gait]]:

@@ -1,6 +1,6 @@
 """The study subcommands of ``planar-biped``: sweep, calibrate, fidelity, transition-vs-cp.
 
-As :mod:`planar_biped.commands`: each takes the parsed arguments, checks its options
+As :mod:`planar_biped.cli.commands`: each takes the parsed arguments, checks its options
 (BadInput, exit 2), calls the library, reports progress on stderr and says where its files are.
 """
 
@@ -11,7 +11,7 @@ import math
 import sys
 import time
 
-from planar_biped.commands import check_folder, check_scheduler, problem_settings, robot_spec
+from planar_biped.cli.commands import check_folder, check_scheduler, problem_settings, robot_spec
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress, clock
 
@@ -128,9 +128,9 @@ def transition_vs_cp(args: argparse.Namespace) -> int:
 
     from planar_biped.defaults import DEFAULT_C_P
     from planar_biped.files import atomic_write_text
-    from planar_biped.plots import save_png, transition_cp_figure
     from planar_biped.study.cp_study import transition_versus_cp
     from planar_biped.study.sweep import parse_speeds
+    from planar_biped.viz.plots import save_png, transition_cp_figure
 
     check_folder(args.out, "--out")
     factors = _factors(args.factors)

@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from threadpoolctl import threadpool_limits
 
-from planar_biped.gaits.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
-from planar_biped.gaits.stall_watch import STALLED, StallWatch
+from planar_biped.nlp.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
+from planar_biped.nlp.stall_watch import STALLED, StallWatch
 
 # CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports the first status;
 # the second when a signal handler's exception interrupts the call of the iteration callback
@@ -179,7 +180,7 @@ class NLP:
         self._g_upper.append(np.full(n, float(upper) / scale))
 
     def node(self, kernel: NodeKernel, u: ca.SX, p: ca.SX) -> ca.SX:
-        """One call of a per-node kernel (:mod:`planar_biped.gaits.kernel_form`) at inputs u
+        """One call of a per-node kernel (:mod:`planar_biped.nlp.kernel_form`) at inputs u
         linear in the variables and parameters p: its rows join the constraints, and the
         returned placeholders stand for its terms in later expressions."""
         terms = ca.SX.sym(f"{kernel.name}_{len(self._calls)}", kernel.sizes[3])
@@ -402,7 +403,9 @@ class NLP:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         start = time.perf_counter()
         self._watch.reset()
-        with _signals_noted() as received:
+        # one BLAS/OpenMP thread inside the solve (its linear systems are small: more threads
+        # only oversubscribe the cores); the user's process keeps its own thread settings
+        with _signals_noted() as received, threadpool_limits(limits=1):
             try:
                 result = solver(**args)
             finally:  # a handler's exception CasADi swallowed, or wrapped in its own: again

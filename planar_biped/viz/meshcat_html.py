@@ -79,7 +79,7 @@ def recorded_html(commands: list[bytes], title: str, status: dict | None = None)
     """One self-contained HTML page that replays recorded meshcat commands (no network).
 
     ``status`` (per-frame arrays ``t`` [s], ``step``, ``phase``, ``vx`` [m/s], and ``fps``,
-    ``steps``, ``speed`` [m/s], ``slowdown``; :func:`planar_biped.frames.frame_status`) adds a
+    ``steps``, ``speed`` [m/s], ``slowdown``; :func:`planar_biped.viz.frames.frame_status`) adds a
     line under the title that follows the animation: time, step number, phase and speed.
     """
     encoded = json.dumps([base64.b64encode(c).decode("ascii") for c in commands])

@@ -12,9 +12,9 @@ import math
 import numpy as np
 
 from planar_biped.gait import Gait, Trajectory
-from planar_biped.gaits.nlp import Solution
 from planar_biped.metrics import torque_metrics
 from planar_biped.model.robot import Robot
+from planar_biped.nlp.program import Solution
 
 FILE_SAMPLES = 301  # samples of the step in a gait file
 MIN_FLIGHT_SAMPLES = 50  # at least this many of them in a running gait's flight

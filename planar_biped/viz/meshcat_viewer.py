@@ -4,13 +4,13 @@ Frames and units (DESIGN.md): world x forward, y to the robot's left, z up; the 
 the x-z plane; positions in [m], times in [s], forces in [N]. The camera looks from the robot's
 right side (from -y), so the robot walks from left to right on the screen.
 
-The gait file holds one step; :func:`~planar_biped.frames.steps_of` tiles it into consecutive
+The gait file holds one step; :func:`~planar_biped.viz.frames.steps_of` tiles it into consecutive
 steps (the legs' roles swapped every other step, each step shifted by the step length) and
 resamples it to a fixed frame rate. :func:`replay` draws those frames with Pinocchio's
 ``MeshcatVisualizer`` (the URDF's visual geometry), a ground plane, a marker on the stance
 foot and, optionally, the ground reaction force as an arrow from the stance foot.
 
-The offline HTML file needs no server and no network (:mod:`planar_biped.meshcat_html`).
+The offline HTML file needs no server and no network (:mod:`planar_biped.viz.meshcat_html`).
 meshcat and ``pinocchio.visualize`` are imported lazily, so the core package imports without
 them.
 """
@@ -29,8 +29,8 @@ import numpy as np
 
 from planar_biped.errors import BadInput
 from planar_biped.files import atomic_write_text
-from planar_biped.frames import Frames, frame_status, steps_of
-from planar_biped.meshcat_html import RecordingWindow, import_meshcat, recorded_html
+from planar_biped.viz.frames import Frames, frame_status, steps_of
+from planar_biped.viz.meshcat_html import RecordingWindow, import_meshcat, recorded_html
 
 if TYPE_CHECKING:
     from planar_biped.gait import Gait

@@ -22,19 +22,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from planar_biped.controller import (
-    FlightConstraints,
-    PDGains,
-    StanceConstraints,
-    flight_control,
-    stance_control,
-)
 from planar_biped.errors import BadInput, ComputationFailed, GaitFileError
 from planar_biped.gait import Gait, robot_of
 from planar_biped.hzd.orbits import RunningOrbit, orbit_from_parameters
 from planar_biped.hzd.phase import phase_weights
 from planar_biped.model.impact import running_touchdown, walking_impact
 from planar_biped.model.robot import Robot
+from planar_biped.sim.controller import (
+    FlightConstraints,
+    PDGains,
+    StanceConstraints,
+    flight_control,
+    stance_control,
+)
 
 PULL_TOLERANCE = 1e-6  # [weight] a normal force below -this x m g is a pull (stance lifts off)
 MIN_COM_HEIGHT = 0.4  # [leg length] the centre of mass below this: the robot fell

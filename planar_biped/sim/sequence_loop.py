@@ -1,9 +1,9 @@
 """Full-order closed loop of a gait sequence: source gait, transition steps, target gait.
 
 The 7-DOF Pinocchio model runs under the input-output linearizing + PD controller of
-:mod:`planar_biped.controller`, one :class:`~planar_biped.simulate.GaitSimulator` per step
-(``steps_before`` steps of the source gait, the transition steps, ``steps_after`` steps of the
-target gait), so the virtual constraints switch at the touchdown impacts (and, inside a
+:mod:`planar_biped.sim.controller`, one :class:`~planar_biped.sim.closed_loop.GaitSimulator`
+per step (``steps_before`` steps of the source gait, the transition steps, ``steps_after``
+steps of the target gait), so the virtual constraints switch at the touchdown impacts (and, inside a
 running step, at lift-off: stance then flight constraints). Nothing of the zero-dynamics
 reduction is used. After every impact the relabelled post-impact state, in the reduced
 stance coordinates z = (pitch, q_b, pitch_dot, qb_dot) of :class:`GaitSimulator`, is
@@ -18,12 +18,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from planar_biped.controller import PDGains
 from planar_biped.errors import BadInput
 from planar_biped.gait import robot_of
 from planar_biped.model.robot import Robot
 from planar_biped.sequence import Sequence
-from planar_biped.simulate import GaitSimulator, StepRecord
+from planar_biped.sim.closed_loop import GaitSimulator, StepRecord
+from planar_biped.sim.controller import PDGains
 
 MATCH_TOLERANCE = 5e-3  # relative duration and speed error of the target gait's steps (0.5 %)
 # [m g] a normal force this small below zero counts as zero: the optimal gaits start (walking)

@@ -19,7 +19,8 @@ import traceback
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from planar_biped import commands, files, study_commands
+from planar_biped import files
+from planar_biped.cli import commands, study_commands
 from planar_biped.defaults import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
@@ -385,7 +386,3 @@ def run() -> NoReturn:
         with contextlib.suppress(OSError, ValueError):  # a closed pipe, a closed stream
             stream.flush()
     os._exit(status)
-
-
-if __name__ == "__main__":
-    run()

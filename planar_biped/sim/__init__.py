@@ -1,0 +1,1 @@
+"""The full-order closed loop: the paper's controller, a gait's simulation, and a sequence's."""
