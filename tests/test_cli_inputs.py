@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from support.gaits import optimal_gait
 
-from planar_biped.cli import commands, main
+from planar_biped.cli import arguments, main
 from planar_biped.gait import save_gait
 from planar_biped.model.humanoids import example_robot_data_dir
 
@@ -54,7 +54,7 @@ def test_scheduler_of_the_wrong_form_is_bad_input(address, tmp_path, capfd) -> N
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:8786", "host.example:8786", "tls://h:1"])
 def test_scheduler_addresses_of_the_right_form_pass(address: str) -> None:
     """Dask addresses with or without a protocol pass the check."""
-    commands.check_scheduler(address)
+    arguments.check_scheduler(address)
 
 
 @pytest.mark.parametrize("factors", ["a,b", "", "1,-1", "1,nan", "0"])

@@ -10,225 +10,17 @@ its last line says where its files are. Long commands report on stderr through
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
-import re
 import sys
 import time
 from typing import TYPE_CHECKING
 
-from planar_biped.defaults import ProblemSettings
+from planar_biped.cli.arguments import check_writable
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress
 
 if TYPE_CHECKING:
-    from planar_biped.model.robot import RobotSpec
-
-
-def check_robot(args: argparse.Namespace) -> int:
-    from planar_biped.errors import RobotModelError
-    from planar_biped.model.robot import load_robot
-
-    try:
-        robot = load_robot(args.urdf, mapping=args.map)
-    except RobotModelError as exc:
-        hint = _reduce_hint(args.urdf, str(exc))
-        if hint:
-            raise RobotModelError(f"{exc}; {hint}") from None
-        raise
-    print(robot.summary())
-    print("ok: a usable planar five-link biped")
-    return 0
-
-
-def _reduce_hint(source: str, message: str) -> str:
-    """A pointer to ``reduce`` when a refused URDF looks like a 3D robot, else ""."""
-    if source.startswith("erd:"):
-        return (
-            f"{source} is a 3D humanoid: reduce it to a planar five-link URDF first "
-            f"(planar-biped reduce {source} --out planar.urdf)"
-        )
-    moving = _moving_joints(source)
-    if moving > 4 or "not planar" in message:
-        return (
-            f"it has {moving} moving joints; a 3D humanoid reduces to a planar five-link URDF "
-            f"with planar-biped reduce {source} --hips J1,J2 --knees K1,K2 --out planar.urdf"
-        )
-    return ""
-
-
-def _moving_joints(path: str) -> int:
-    """The number of non-fixed joints of the URDF file at ``path`` (0 if unreadable)."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError):
-        return 0
-    return sum(j.get("type") not in ("fixed", None) for j in root.iter("joint"))
-
-
-def robot_spec(args: argparse.Namespace) -> RobotSpec:
-    """``--robot`` and ``--map FILE``: the robot of a command (the mapping validated now)."""
-    from planar_biped.model.robot import RobotSpec
-
-    return RobotSpec.of(args.robot, getattr(args, "map", None))
-
-
-def problem_settings(args: argparse.Namespace) -> ProblemSettings:
-    """--degree, --nodes, --clearance and --min-flight checked (BadInput naming the option)."""
-    if args.degree < 4:
-        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
-    if args.nodes < 2:
-        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
-    if not (math.isfinite(args.clearance) and args.clearance >= 0):
-        raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
-    if not (math.isfinite(args.min_flight) and args.min_flight > 0):
-        raise BadInput(f"--min-flight must be a positive duration [s], got {args.min_flight}")
-    return ProblemSettings(args.degree, args.nodes, args.clearance, args.min_flight)
-
-
-def reduce(args: argparse.Namespace) -> int:
-    from planar_biped.model.reduce import reduce_humanoid
-    from planar_biped.model.robot import Robot
-
-    text = reduce_humanoid(
-        args.urdf,
-        hips=args.hips,
-        knees=args.knees,
-        feet=args.feet,
-        mount_rotation=args.mount_x_rotation,
-        out=args.out,
-        name=args.name,
-    )
-    if args.out is None:
-        sys.stdout.write(text)
-        return 0
-    print(Robot(args.out).summary())
-    print(f"wrote {args.out}")
-    return 0
-
-
-def _check_writable(path: str, option: str) -> None:
-    """BadInput before any work when the output file ``path`` cannot be written.
-
-    An empty path or one ending in a slash (a folder) is refused; the nearest existing folder
-    of ``path`` must take a (deleted at once) temporary file, so a long computation is never
-    lost to an unwritable ``--out``.
-    """
-    import os
-    import tempfile
-    from pathlib import Path
-
-    if not path.strip():
-        raise BadInput(f"{option} is empty; give a file name")
-    if path.endswith(("/", os.sep)):
-        raise BadInput(f"{option} {path} ends in a slash (a folder); give a file name in it")
-    target = Path(path)
-    if target.is_dir():
-        raise BadInput(f"{option} {path} is a folder; give a file name")
-    folder = target.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    try:
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError as exc:
-        raise BadInput(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
-
-
-def check_folder(path: str, option: str) -> None:
-    """BadInput for an empty output-folder option (it would write into the current folder)."""
-    if not path.strip():
-        raise BadInput(f"{option} is empty; give a folder name")
-
-
-def _check_warm(warm, gait: str, spec: RobotSpec, path: str) -> None:
-    """BadInput unless the ``--warm`` gait is of the same gait type and robot (URDF sha256)."""
-    if warm.gait != gait:
-        raise BadInput(f"--warm {path} is a {warm.gait} gait; optimize {gait} needs a {gait} one")
-    if warm.robot["urdf_sha256"] != spec.load().urdf_sha256:
-        raise BadInput(
-            f"--warm {path} was computed for robot {warm.robot['name']!r}, another URDF than "
-            f"--robot {spec.urdf} (sha256 differs)"
-        )
-
-
-_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx|inproc)://)?[\w.\-\[\]:]*[\w\]]:\d{1,5}$")
-
-
-def check_scheduler(address: str | None) -> None:
-    """BadInput unless ``--scheduler`` looks like a Dask address, ``[tcp://]host:port``."""
-    if address is not None and not _ADDRESS.match(address):
-        raise BadInput(
-            f"--scheduler {address!r} is not a Dask scheduler address (e.g. tcp://host:8786)"
-        )
-
-
-def _format_metrics(gait) -> str:
-    m = gait.metrics
-    return (
-        f"{gait.gait} at {gait.speed} m/s (c_P {gait.c_P:g}): cot {m['cot']:.4f}, "
-        f"w_stat {m['w_stat']:.4f}, w_imp {m['w_imp']:.4f}, w_mech_neg {m['w_mech_neg']:.4f}, "
-        f"delta {m['delta']:.4f}, u_max {m['u_max']:.0f} N m, step {m['step_length']:.3f} m, "
-        f"{m['step_frequency']:.2f} Hz"
-    )
-
-
-def optimize(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from planar_biped.defaults import DEFAULT_C_P
-    from planar_biped.errors import OptimizationFailed
-    from planar_biped.gait import load_gait, save_gait
-    from planar_biped.gaits.optimize import check_inputs, optimize_gait
-
-    c_P = DEFAULT_C_P if args.cp is None else args.cp
-    check_inputs(args.speed, c_P, args.mu)
-    settings = problem_settings(args)
-    if args.out is not None:
-        _check_writable(args.out, "--out")
-    spec = robot_spec(args)
-    spec.load()  # a one-line error for a bad URDF before any progress output
-    warm = load_gait(args.warm) if args.warm else None
-    if warm is not None:
-        _check_warm(warm, args.gait, spec, args.warm)
-    print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
-    try:
-        gait = optimize_gait(
-            args.gait,
-            args.speed,
-            robot=spec,
-            c_P=c_P,
-            mu=args.mu,
-            **dataclasses.asdict(settings),
-            warm_start=warm,
-            starts=args.starts,
-        )
-    except OptimizationFailed as exc:
-        if args.out and exc.best is not None:
-            best = Path(args.out).with_suffix(".unconverged.json")
-            save_gait(exc.best, best)
-            raise OptimizationFailed(f"{exc} (best point written to {best})") from None
-        raise
-    print(_format_metrics(gait))
-    solver = gait.solver
-    if "multi_start" in solver:
-        ms = solver["multi_start"]
-        print(
-            f"multi-start: {ms['starts_converged']}/{ms['starts']} starts converged, "
-            f"{ms['starts_at_best']} within 0.1 % of the best cot"
-        )
-    print(
-        f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
-        f"{solver['wall_time']:.2f} s"
-    )
-    if args.out:
-        save_gait(gait, args.out)
-        print(f"wrote {args.out}")
-    else:
-        print("no file written (--out FILE writes the gait file)")
-    return 0
+    pass
 
 
 def simulate(args: argparse.Namespace) -> int:
@@ -278,7 +70,7 @@ def simulate_sequence(args: argparse.Namespace) -> int:
     from planar_biped.sim.sequence_loop import simulate_sequence
 
     if args.report:
-        _check_writable(args.report, "--report")
+        check_writable(args.report, "--report")
     sequence = load_sequence(args.gait)
     robot = robot_of(sequence.source, relative_to=Path(args.gait).parent, urdf=args.robot)
     bar = Progress("simulate")
@@ -318,7 +110,7 @@ def transition(args: argparse.Namespace) -> int:
     from planar_biped.gaits.transition import check_pair, optimize_transition
     from planar_biped.sequence import save_sequence
 
-    _check_writable(args.out, "--out")
+    check_writable(args.out, "--out")
     source, target = load_gait(args.source), load_gait(args.target)
     direction = check_pair(source, target)
     robot = robot_of(source, relative_to=Path(args.source).parent)
@@ -385,7 +177,7 @@ def replay(args: argparse.Namespace) -> int:
     if args.steps < 1:
         raise BadInput(f"replay: --steps must be >= 1, got {args.steps}")
     if args.html is not None:
-        _check_writable(args.html, "--html")
+        check_writable(args.html, "--html")
     from planar_biped.sequence import is_sequence_file
 
     if is_sequence_file(args.gait):

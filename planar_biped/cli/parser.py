@@ -20,17 +20,15 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from planar_biped import files
-from planar_biped.cli import commands, study_commands
-from planar_biped.defaults import (
-    DEFAULT_DEGREE,
-    DEFAULT_NODES,
-    MIN_FLIGHT,
-    SWEEP_STARTS,
-    SWING_CLEARANCE,
+from planar_biped.cli import (
+    commands,
+    optimize_command,
+    options,
+    robot_commands,
+    study_commands,
 )
+from planar_biped.defaults import SWEEP_STARTS
 from planar_biped.errors import BadInput, ComputationFailed, PlanarBipedError
-
-DEBUG_HELP = "show tracebacks of errors (anywhere on the command line)"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,114 +52,12 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def _common() -> argparse.ArgumentParser:
-    """The options every subcommand takes too: ``--debug``."""
-    common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
-    return common
-
-
-def _cp_option(p: argparse.ArgumentParser) -> None:
-    """--cp C: the motor loss coefficient (default: the calibrated value)."""
-    p.add_argument(
-        "--cp",
-        type=float,
-        default=None,
-        help="motor loss coefficient c_P [W/(N m)^2] (default: calibrated, 2.081e-3)",
-    )
-
-
-def _model_options(p: argparse.ArgumentParser) -> None:
-    """--robot, --map, --cp and --mu: the robot and the physics of a gait."""
-    p.add_argument(
-        "--robot", default="human_five_link", help="URDF path or shipped name (%(default)s)"
-    )
-    p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
-    _cp_option(p)
-    p.add_argument("--mu", type=float, default=0.8, help="friction coefficient (default 0.8)")
-
-
-def _settings_options(p: argparse.ArgumentParser) -> None:
-    """--degree, --nodes, --clearance and --min-flight: the NLP's discretization and design
-    bounds (:class:`planar_biped.defaults.ProblemSettings`)."""
-    p.add_argument(
-        "--degree",
-        type=int,
-        default=DEFAULT_DEGREE,
-        help="stance Bézier degree (default %(default)s)",
-    )
-    p.add_argument(
-        "--nodes", type=int, default=DEFAULT_NODES, help="quadrature nodes (default %(default)s)"
-    )
-    p.add_argument(
-        "--clearance",
-        type=float,
-        default=SWING_CLEARANCE,
-        metavar="M",
-        help="swing-foot clearance at mid-step [m] (default %(default)s)",
-    )
-    p.add_argument(
-        "--min-flight",
-        type=float,
-        default=MIN_FLIGHT,
-        metavar="S",
-        help="shortest flight of a run [s] (default %(default)s)",
-    )
-
-
-def _robot_override(p: argparse.ArgumentParser) -> None:
-    """--robot URDF of simulate and replay: the gait's URDF when its recorded path is gone."""
-    p.add_argument(
-        "--robot",
-        metavar="URDF",
-        help="the gait's URDF (path or shipped name; must match its sha256), instead of the "
-        "path the file names or the copy it carries",
-    )
-
-
-def _starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False) -> None:
-    """--starts N: multi-start (seeded random initial guesses; the cheapest converged kept);
-    a sweep's continuations from both sides of each speed come on top of them."""
-
-    def positive(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = 0
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-        return value
-
-    p.add_argument(
-        "--starts",
-        type=positive,
-        default=default,
-        metavar="N",
-        help=(
-            "initial guesses per speed"
-            + (" (the first: the continuations from both sides)" if sweep else "")
-            + f"; the cheapest converged gait is kept (default {default})"
-        ),
-    )
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="planar-biped",
-        description="Energy-optimal walking and running of planar five-link bipeds.",
-    )
-    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
-    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    common = [_common()]
-
-    def add(name: str, **kwargs) -> argparse.ArgumentParser:
-        return sub.add_parser(name, parents=common, **kwargs)
-
+def _robot_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Check-robot and reduce: is a URDF a planar biped; a 3D humanoid reduced."""
     p = add("check-robot", help="say whether a URDF is a usable planar biped")
     p.add_argument("urdf", help="URDF path or shipped robot name (e.g. human_five_link)")
     p.add_argument("--map", metavar="FILE", help="leg/foot name mapping (JSON)")
-    p.set_defaults(run=commands.check_robot)
+    p.set_defaults(run=robot_commands.check_robot)
 
     p = add("reduce", help="reduce a 3D humanoid URDF to a planar five-link URDF")
     p.add_argument("urdf", help="URDF path, or erd:human / erd:talos (example-robot-data)")
@@ -181,18 +77,37 @@ def build_parser() -> argparse.ArgumentParser:
         help="robot name in the URDF (default: the --out file's stem, else <source>_planar)",
     )
     p.add_argument("--out", metavar="FILE", help="output URDF (default: standard output)")
-    p.set_defaults(run=commands.reduce)
+    p.set_defaults(run=robot_commands.reduce)
 
+
+def _gait_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Optimize and transition: gaits and the maneuvers between them."""
     p = add("optimize", help="optimal walking or running gait at one speed")
     p.add_argument("gait", choices=["walking", "running"])
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
-    _model_options(p)
-    _settings_options(p)
+    options.model_options(p)
+    options.settings_options(p)
     p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
-    _starts_option(p, 1)
+    options.starts_option(p, 1)
     p.add_argument("--out", metavar="FILE", help="write the gait file (only when converged)")
-    p.set_defaults(run=commands.optimize)
+    p.set_defaults(run=optimize_command.optimize)
 
+    p = add("transition", help="the walk->run or run->walk transition steps between two gait files")
+    p.add_argument("source", metavar="FROM", help="gait file the transition starts from")
+    p.add_argument("target", metavar="TO", help="gait file of the other gait (same robot)")
+    p.add_argument("--out", required=True, metavar="SEQ", help="sequence file to write")
+    p.add_argument(
+        "--steps",
+        type=int,
+        choices=[1, 2],
+        default=None,
+        help="transition steps (default: one, else two when one is infeasible)",
+    )
+    p.set_defaults(run=commands.transition)
+
+
+def _study_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """The studies: sweep, calibrate, fidelity, transition-vs-cp."""
     p = add("sweep", help="the walk-to-run transition study over a speed range")
     p.add_argument(
         "--speeds",
@@ -202,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--gaits", default="walking,running", help="comma-separated gaits (default %(default)s)"
     )
-    _model_options(p)
+    options.model_options(p)
     p.add_argument("--out", default="sweep_out", help="output folder (default %(default)s)")
     p.add_argument(
         "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
@@ -217,8 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also solve every speed from the default guess and keep the cheaper gait",
     )
-    _starts_option(p, SWEEP_STARTS, sweep=True)
-    _settings_options(p)
+    options.starts_option(p, SWEEP_STARTS, sweep=True)
+    options.settings_options(p)
     p.set_defaults(run=study_commands.sweep)
 
     p = add("calibrate", help="the c_P at which walking at 2 m/s matches Table 1")
@@ -246,12 +161,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--robot", default="human_five_link", help="URDF path or shipped name (%(default)s)"
     )
-    _cp_option(p)
+    options.cp_option(p)
     p.add_argument(
         "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster")
-    _starts_option(p, SWEEP_STARTS, sweep=True)
+    options.starts_option(p, SWEEP_STARTS, sweep=True)
     p.set_defaults(run=study_commands.fidelity)
 
     p = add(
@@ -276,19 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(run=study_commands.transition_vs_cp)
 
-    p = add("transition", help="the walk->run or run->walk transition steps between two gait files")
-    p.add_argument("source", metavar="FROM", help="gait file the transition starts from")
-    p.add_argument("target", metavar="TO", help="gait file of the other gait (same robot)")
-    p.add_argument("--out", required=True, metavar="SEQ", help="sequence file to write")
-    p.add_argument(
-        "--steps",
-        type=int,
-        choices=[1, 2],
-        default=None,
-        help="transition steps (default: one, else two when one is infeasible)",
-    )
-    p.set_defaults(run=commands.transition)
 
+def _sim_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """Simulate and replay: the closed loop and the viewer."""
     p = add("simulate", help="full-order closed-loop simulation of a gait or sequence file")
     p.add_argument("gait", help="gait file (planar_biped.gait) or sequence file")
     p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
@@ -299,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps-after", type=int, default=5, help="sequence: steps of the second gait (5)"
     )
     p.add_argument("--report", metavar="FILE", help="sequence: write the report as JSON")
-    _robot_override(p)
+    options.robot_override(p)
     p.add_argument(
         "--perturb",
         type=float,
@@ -325,11 +230,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--steps-after", type=int, default=3, help="sequence: steps after the transition"
     )
-    _robot_override(p)
+    options.robot_override(p)
     p.add_argument(
         "--no-grf", action="store_true", help="do not draw the ground reaction force arrow"
     )
     p.set_defaults(run=commands.replay)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``planar-biped`` parser: the global options and every subcommand."""
+    parser = _Parser(
+        prog="planar-biped",
+        description="Energy-optimal walking and running of planar five-link bipeds.",
+    )
+    parser.add_argument("--debug", action="store_true", help=options.DEBUG_HELP)
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    common = [options.common()]
+
+    def add(name: str, **kwargs) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=common, **kwargs)
+
+    _robot_commands(add)
+    _gait_commands(add)
+    _study_commands(add)
+    _sim_commands(add)
     return parser
 
 

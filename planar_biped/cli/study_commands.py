@@ -11,7 +11,7 @@ import math
 import sys
 import time
 
-from planar_biped.cli.commands import check_folder, check_scheduler, problem_settings, robot_spec
+from planar_biped.cli.arguments import check_folder, check_scheduler, problem_settings, robot_spec
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress, clock
 

@@ -1,0 +1,96 @@
+"""What the subcommands check of their options before any work (BadInput names the option).
+
+The robot (``--robot``, ``--map``), the NLP settings (``--degree``, ``--nodes``, ...), output
+files and folders (an unwritable ``--out`` is refused before a long computation), a Dask
+``--scheduler`` address, and the one-line metrics summary the gait commands print.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from typing import TYPE_CHECKING
+
+from planar_biped.defaults import ProblemSettings
+from planar_biped.errors import BadInput
+
+if TYPE_CHECKING:
+    from planar_biped.gait import Gait
+    from planar_biped.model.robot import RobotSpec
+
+
+def robot_spec(args: argparse.Namespace) -> RobotSpec:
+    """``--robot`` and ``--map FILE``: the robot of a command (the mapping validated now)."""
+    from planar_biped.model.robot import RobotSpec
+
+    return RobotSpec.of(args.robot, getattr(args, "map", None))
+
+
+def problem_settings(args: argparse.Namespace) -> ProblemSettings:
+    """--degree, --nodes, --clearance and --min-flight checked (BadInput naming the option)."""
+    if args.degree < 4:
+        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
+    if args.nodes < 2:
+        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
+    if not (math.isfinite(args.clearance) and args.clearance >= 0):
+        raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
+    if not (math.isfinite(args.min_flight) and args.min_flight > 0):
+        raise BadInput(f"--min-flight must be a positive duration [s], got {args.min_flight}")
+    return ProblemSettings(args.degree, args.nodes, args.clearance, args.min_flight)
+
+
+def check_writable(path: str, option: str) -> None:
+    """BadInput before any work when the output file ``path`` cannot be written.
+
+    An empty path or one ending in a slash (a folder) is refused; the nearest existing folder
+    of ``path`` must take a (deleted at once) temporary file, so a long computation is never
+    lost to an unwritable ``--out``.
+    """
+    import os
+    import tempfile
+    from pathlib import Path
+
+    if not path.strip():
+        raise BadInput(f"{option} is empty; give a file name")
+    if path.endswith(("/", os.sep)):
+        raise BadInput(f"{option} {path} ends in a slash (a folder); give a file name in it")
+    target = Path(path)
+    if target.is_dir():
+        raise BadInput(f"{option} {path} is a folder; give a file name")
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise BadInput(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
+
+
+def check_folder(path: str, option: str) -> None:
+    """BadInput for an empty output-folder option (it would write into the current folder)."""
+    if not path.strip():
+        raise BadInput(f"{option} is empty; give a folder name")
+
+
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ws|wss|ucx|inproc)://)?[\w.\-\[\]:]*[\w\]]:\d{1,5}$")
+
+
+def check_scheduler(address: str | None) -> None:
+    """BadInput unless ``--scheduler`` looks like a Dask address, ``[tcp://]host:port``."""
+    if address is not None and not _ADDRESS.match(address):
+        raise BadInput(
+            f"--scheduler {address!r} is not a Dask scheduler address (e.g. tcp://host:8786)"
+        )
+
+
+def format_metrics(gait: Gait) -> str:
+    """One line: the gait, its speed and c_P, and the Table 1 quantities."""
+    m = gait.metrics
+    return (
+        f"{gait.gait} at {gait.speed} m/s (c_P {gait.c_P:g}): cot {m['cot']:.4f}, "
+        f"w_stat {m['w_stat']:.4f}, w_imp {m['w_imp']:.4f}, w_mech_neg {m['w_mech_neg']:.4f}, "
+        f"delta {m['delta']:.4f}, u_max {m['u_max']:.0f} N m, step {m['step_length']:.3f} m, "
+        f"{m['step_frequency']:.2f} Hz"
+    )
