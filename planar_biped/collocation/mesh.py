@@ -1,0 +1,99 @@
+"""Hermite–Simpson transcription on a uniform mesh in time (Betts, *Practical Methods for
+Optimal Control*, 2010, section 4.6; Kelly, SIAM Review 59(4), 2017, section 4).
+
+A phase of duration T [s] is cut into N intervals of h = T / N; it has 2 N + 1 points, the
+knots t_{2k} = k h and the midpoints t_{2k+1} = (k + 1/2) h. With the state x = (q, v) and
+its rate f = (v, a), the *separated* form holds x, f at every point as variables and imposes
+per interval (i = 2k, m = 2k + 1, j = 2k + 2)
+
+    Simpson:  x_j - x_i - h / 6 (f_i + 4 f_m + f_j) = 0,                      (HS-1)
+    Hermite:  x_m - (x_i + x_j) / 2 - h / 8 (f_i - f_j) = 0,                  (HS-2)
+
+so q and v are the cubic Hermite interpolants of their knots and rates, and the controls
+(torques, ground force) the quadratics through their three points. An integral of a
+pointwise integrand y is Simpson's rule sum_k h / 6 (y_i + 4 y_m + y_j) (eq. 6's cost).
+The same interpolants reconstruct the trajectory between the points (:func:`cubic`,
+:func:`quadratic`), as Drake's ``ReconstructStateTrajectory`` does.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+def points(intervals: int) -> int:
+    """2 N + 1 points of N intervals."""
+    return 2 * intervals + 1
+
+
+def phase_of_points(intervals: int) -> np.ndarray:
+    """The points' times as fractions of the phase's duration, (2 N + 1,) in [0, 1]."""
+    return np.linspace(0.0, 1.0, points(intervals))
+
+
+def defects(x: ca.SX, f: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(HS-1, HS-2) of states x and rates f ((n, 2 N + 1) each) with interval length h [s]:
+    two (n, N) arrays of defects, in the state's unit."""
+    i, m, j = x[:, 0:-1:2], x[:, 1::2], x[:, 2::2]
+    fi, fm, fj = f[:, 0:-1:2], f[:, 1::2], f[:, 2::2]
+    integral = j - i - h / 6 * (fi + 4 * fm + fj)
+    hermite = m - (i + j) / 2 - h / 8 * (fi - fj)
+    return integral, hermite
+
+
+def simpson(y: ca.SX, h: ca.SX) -> ca.SX:
+    """int y dt over the phase by Simpson's rule, y (rows, 2 N + 1): (rows, 1)."""
+    weights = np.ones(y.shape[1])
+    weights[1::2] = 4.0
+    weights[2:-1:2] = 2.0
+    return h / 6 * (y @ ca.DM(weights))
+
+
+def rate_at_knots(u: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(h du/dt at each interval's start, at its end) of the quadratic control (rows, N)."""
+    i, m, j = u[:, 0:-1:2], u[:, 1::2], u[:, 2::2]
+    return -3 * i + 4 * m - j, i - 4 * m + 3 * j
+
+
+def _locate(tau: np.ndarray, intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """(interval index, local fraction in [0, 1]) of phase fractions tau in [0, 1]."""
+    position = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0) * intervals
+    k = np.minimum(np.floor(position).astype(int), intervals - 1)
+    return k, position - k
+
+
+def cubic(x: np.ndarray, f: np.ndarray, duration: float, tau) -> tuple[np.ndarray, np.ndarray]:
+    """The cubic Hermite interpolant of knots x and rates f ((n, 2 N + 1) arrays, the knots
+    at even columns) at phase fractions tau: (value, time derivative), each (len(tau), n)."""
+    intervals = (x.shape[1] - 1) // 2
+    h = duration / intervals
+    k, s = _locate(tau, intervals)
+    xi, xj = x[:, 2 * k].T, x[:, 2 * k + 2].T
+    fi, fj = f[:, 2 * k].T * h, f[:, 2 * k + 2].T * h
+    s = s[:, None]
+    value = (
+        (2 * s**3 - 3 * s**2 + 1) * xi
+        + (s**3 - 2 * s**2 + s) * fi
+        + (-2 * s**3 + 3 * s**2) * xj
+        + (s**3 - s**2) * fj
+    )
+    slope = (
+        (6 * s**2 - 6 * s) * xi
+        + (3 * s**2 - 4 * s + 1) * fi
+        + (-6 * s**2 + 6 * s) * xj
+        + (3 * s**2 - 2 * s) * fj
+    ) / h
+    return value, slope
+
+
+def quadratic(y: np.ndarray, tau) -> tuple[np.ndarray, np.ndarray]:
+    """The piecewise quadratic through each interval's three points of y (n, 2 N + 1) at
+    phase fractions tau: (value, derivative per unit of the interval's fraction)."""
+    intervals = (y.shape[1] - 1) // 2
+    k, s = _locate(tau, intervals)
+    i, m, j = y[:, 2 * k].T, y[:, 2 * k + 1].T, y[:, 2 * k + 2].T
+    s = s[:, None]
+    value = 2 * (s - 0.5) * (s - 1) * i - 4 * s * (s - 1) * m + 2 * s * (s - 0.5) * j
+    slope = (4 * s - 3) * i - (8 * s - 4) * m + (4 * s - 1) * j
+    return value, slope

@@ -1,0 +1,156 @@
+"""Walking by direct collocation: the mode sequence [stance + impact], torques free in time.
+
+The same hybrid model, objective and constraints as the Bézier walking NLP
+(:mod:`planar_biped.gaits.walking`), without the virtual constraints:
+
+- stance on foot 0, pinned at the origin (:class:`~.phases.Phase`, minimal coordinates);
+- touchdown of foot 1 at the last point (its height zero), the rigid impact there
+  (:func:`~.kernels.walking_impact_kernel`) with Lambda_z > 0 and the impulse in the friction
+  cone, the released foot 0 lifting off at MIN_LIFTOFF_SPEED or faster;
+- periodicity with the legs relabelled: the post-impact state, legs swapped (R q-, R v+),
+  is the stance's first point (x and z follow from the pinned foot);
+- average speed = step length / step time, the step at least MIN_STEP;
+- the swing foot above :func:`~planar_biped.gaits.stance.clearance` at every point, at the
+  phase s = (theta - theta+) / (theta- - theta+) of the stance variable theta (the Bézier
+  problem's profile; with ``free_phase``, at the time fraction t / T);
+- theta_dot >= MIN_THETA_DOT at every point unless ``free_phase``;
+- cost: eq. 6, sum_i int max(c_P u_i^2 + u_i qdot_i, 0) dt / (m g l_step), exact through
+  the slacks, by Simpson's rule.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planar_biped.collocation import mesh
+from planar_biped.collocation.kernels import (
+    IMPACT_TERMS,
+    stance_point_kernel,
+    walking_impact_kernel,
+)
+from planar_biped.collocation.phases import Phase
+from planar_biped.defaults import MIN_IMPULSE, MIN_LIFTOFF_SPEED, MIN_STEP, MIN_THETA_DOT
+from planar_biped.gaits.stance import clearance
+from planar_biped.hzd.phase import phase_weights
+from planar_biped.model.functions import RobotFunctions
+from planar_biped.model.robot import Robot
+from planar_biped.model.scales import Scales
+from planar_biped.nlp.compiled import load_kernels
+from planar_biped.nlp.kernel_form import split_terms
+from planar_biped.nlp.program import NLP
+
+STEP_TIME = (0.1, 1.5)  # [s] design range of the step time (human; Froude-scaled)
+
+
+class WalkingCollocation:
+    """The walking collocation NLP of a robot on N intervals; ``nlp`` and ``outputs``."""
+
+    gait = "walking"
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        intervals: int,
+        clearance: float,
+        free_phase: bool = False,
+        max_torque_rate: float | None = None,
+        functions: RobotFunctions | None = None,
+    ) -> None:
+        self.robot = robot
+        self.intervals = intervals
+        self.swing_clearance = clearance
+        self.free_phase = free_phase
+        self.max_torque_rate = max_torque_rate
+        self.functions = functions or RobotFunctions(robot)
+        self.units = Scales.of(robot)
+        self.c_b = phase_weights(robot)
+        self.phases: list[Phase] = []
+        self._build()
+
+    def _build(self) -> None:
+        robot, units = self.robot, self.units
+        nlp = NLP()
+        nlp.kernel_loader = load_kernels
+        speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
+        duration = tuple(t * units.time for t in STEP_TIME)
+        stance = Phase(nlp, robot, stance_point_kernel(self.functions), name="stance",
+                       kind="stance", intervals=self.intervals, duration=duration)  # fmt: skip
+        self.phases = [stance]
+        stance.constrain_dynamics()
+        stance.constrain_friction(mu)
+        work = stance.constrain_energy(c_P)
+        if self.max_torque_rate is not None:
+            stance.constrain_torque_rate(self.max_torque_rate)
+        theta = stance.q[0, :] + ca.DM(self.c_b).T @ stance.q[1:, :]
+        theta_dot = stance.v[0, :] + ca.DM(self.c_b).T @ stance.v[1:, :]
+        if not self.free_phase:
+            nlp.constrain("theta_dot > 0", theta_dot, MIN_THETA_DOT * units.rate, scale=units.rate)
+        self._constrain_swing(nlp, stance, theta)
+        impact = self._impact(nlp, stance, mu)
+        step_length = impact["foot1"][0]
+        nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
+        nlp.constrain("average speed", step_length - speed * stance.T, 0, 0, scale=units.length)
+        weight = robot.mass * robot.gravity_acceleration
+        nlp.objective = work / (weight * step_length)
+        self.outputs = nlp.function(
+            "collocation_outputs",
+            {
+                "cot": nlp.objective,
+                "step_length": step_length,
+                "theta": theta,
+                "base": stance.term("base"),
+                "base_velocity": stance.term("base_velocity"),
+                "swing_foot": stance.term("foot1"),
+                "defects": self._largest_defect(stance),
+                **{k: impact[k] for k in IMPACT_TERMS},
+            },
+        )
+        nlp.build()
+        self.nlp = nlp
+
+    def _constrain_swing(self, nlp: NLP, stance: Phase, theta: ca.SX) -> None:
+        """The swing foot above the clearance profile at the interior points, on the ground
+        at the last (touchdown)."""
+        n = stance.n_points
+        height = stance.term("foot1")[1, :]
+        if self.free_phase:
+            s = ca.DM(np.linspace(0.0, 1.0, n)).T
+        else:
+            s = (theta - theta[0]) / (theta[-1] - theta[0])
+        above = height[1:-1] - clearance(s[1:-1], self.swing_clearance)
+        nlp.constrain("swing foot above ground", above, scale=self.units.length)
+        nlp.constrain("swing foot touches down", height[-1], 0, 0, scale=self.units.length)
+
+    def _impact(self, nlp: NLP, stance: Phase, mu: ca.SX) -> dict[str, ca.SX]:
+        """The impact of foot 1 at the last point, its admissibility and periodicity."""
+        robot, units = self.robot, self.units
+        last = stance.n_points - 1
+        kernel = walking_impact_kernel(self.functions)
+        u = ca.vertcat(stance.q[:, last], stance.v[:, last])
+        impact = split_terms(nlp.node(kernel, u, ca.DM([0.0])), IMPACT_TERMS)
+        impulse = impact["impulse"] / robot.mass  # [m/s]
+        nlp.constrain("touchdown impulse Lambda_z > 0", impulse[1], MIN_IMPULSE * units.speed,
+                      scale=units.speed)  # fmt: skip
+        nlp.constrain("impulse friction", mu * impulse[1] - impulse[0], scale=units.speed)
+        nlp.constrain("impulse friction", mu * impulse[1] + impulse[0], scale=units.speed)
+        lift = impact["released_foot_velocity"][1]
+        nlp.constrain("released foot lifts off [m/s]", lift, MIN_LIFTOFF_SPEED * units.speed,
+                      scale=units.speed)  # fmt: skip
+        swap = ca.DM(robot.swap_matrix)
+        q_minus = ca.vertcat(0, 0, stance.q[:, last])
+        q_next = (swap @ q_minus)[2:]
+        v_next = (swap @ impact["v_plus"])[2:]
+        nlp.constrain("periodic q (legs relabelled)", stance.q[:, 0] - q_next, 0, 0)
+        nlp.constrain("periodic v (legs relabelled)", stance.v[:, 0] - v_next, 0, 0,
+                      scale=units.rate)  # fmt: skip
+        return impact
+
+    @staticmethod
+    def _largest_defect(phase: Phase) -> ca.SX:
+        """The defects HS-1, HS-2 of q [rad] and v [rad/s] stacked (to report the largest)."""
+        parts = []
+        for x, f in ((phase.q, phase.v), (phase.v, phase.a)):
+            parts += [ca.vec(d) for d in mesh.defects(x, f, phase.h)]
+        return ca.vertcat(*parts)
