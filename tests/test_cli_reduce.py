@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 from planar_biped.cli import main
-from planar_biped.model.reduce import AXIS_TOLERANCE, _mount
+from planar_biped.model.reduction import AXIS_TOLERANCE, mount
 
 
 def test_four_digit_quarter_turn_is_exactly_a_quarter_turn() -> None:
     """1.5708 rad (pi/2 to 4 digits, 3.7e-6 off) mounts as exactly pi/2; 0.3 stays 0.3."""
     assert abs(1.5708 - math.pi / 2) < AXIS_TOLERANCE
-    exact = _mount(math.pi / 2)
-    assert np.array_equal(_mount(1.5708), exact)
+    exact = mount(math.pi / 2)
+    assert np.array_equal(mount(1.5708), exact)
     assert np.array_equal(exact, np.round(exact))
-    assert _mount(0.3)[1, 1] == pytest.approx(math.cos(0.3), abs=1e-15)
+    assert mount(0.3)[1, 1] == pytest.approx(math.cos(0.3), abs=1e-15)
 
 
 def test_reduce_erd_human_with_the_readme_angle(tmp_path: Path, capsys) -> None:
