@@ -104,52 +104,46 @@ PART_LABELS = {  # human-readable names of the parts of the cost (eq. 7), per we
 def parts_figure(points: list, gait: str, ylim: tuple[float, float] | None = None) -> Figure:
     """Fig. 4a/4b: the cost of transport of one gait and its parts against speed.
 
-    Stacked above zero: the static work w_stat and the positive joint work w_mech⁺ =
-    cot − w_stat, which add up to cot (the line on top); below zero the negative joint work
-    w_mech⁻. Over a periodic step the joints' net work is what the touchdown impact
-    destroys, w_mech⁺ + w_mech⁻ = w_imp (the dotted line, read against the axis). All are
-    energies per weight and distance, J / (m g ℓ_step), dimensionless.
+    Top panel, stacked above zero: the static work w_stat and the positive joint work
+    w_mech⁺ = cot − w_stat, which add up to cot (the line on top); below zero the negative
+    joint work w_mech⁻. Over a periodic step the joints' net work is what the touchdown
+    impact destroys, w_mech⁺ + w_mech⁻ = w_imp. Bottom panel: w_stat and w_imp again on their
+    own scale (a tenth of the cot's), where the paper reads their trends. All are energies
+    per weight and distance, J / (m g ℓ_step), dimensionless.
     """
-    fig = Figure(figsize=(6.4, 4.4), constrained_layout=True)
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(6.4, 6.0), constrained_layout=True)
+    ax, small = fig.subplots(2, 1, sharex=True, height_ratios=[2.2, 1.0])
     ok = [p for p in points if p.converged and "w_mech_neg" in p.metrics]
     if ok:
         v = np.array([p.speed for p in ok])
         m = {k: np.array([p.metrics[k] for p in ok]) for k in ("cot", "w_stat", "w_mech_neg")}
         w_imp = np.array([p.metrics["w_imp"] for p in ok])
-        ax.fill_between(
-            v, 0.0, m["w_stat"], color="tab:orange", alpha=0.55, lw=0, label=PART_LABELS["w_stat"]
-        )
-        ax.fill_between(
-            v,
-            m["w_stat"],
-            m["cot"],
-            color="tab:blue",
-            alpha=0.45,
-            lw=0,
-            label=PART_LABELS["w_mech_pos"],
-        )
-        ax.fill_between(
-            v,
-            m["w_mech_neg"],
-            0.0,
-            color="tab:cyan",
-            alpha=0.35,
-            lw=0,
-            hatch="//",
-            label=PART_LABELS["w_mech_neg"],
-        )
+        bands = [
+            (0.0, m["w_stat"], "tab:orange", 0.55, None, "w_stat"),
+            (m["w_stat"], m["cot"], "tab:blue", 0.45, None, "w_mech_pos"),
+            (m["w_mech_neg"], 0.0, "tab:cyan", 0.35, "//", "w_mech_neg"),
+        ]
+        for low, high, color, alpha, hatch, key in bands:
+            ax.fill_between(
+                v, low, high, color=color, alpha=alpha, lw=0, hatch=hatch, label=PART_LABELS[key]
+            )
         ax.plot(v, m["cot"], "o-", color="k", ms=4, label=PART_LABELS["cot"])
         ax.plot(v, w_imp, "^:", color="tab:green", ms=5, label=PART_LABELS["w_imp"])
+        small.plot(v, m["w_stat"], "s-", color="tab:orange", ms=4, label="w_stat")
+        small.plot(v, w_imp, "^:", color="tab:green", ms=5, label="w_imp")
+        small.set_ylim(0.0, 1.15 * max(m["w_stat"].max(), w_imp.max()))
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("average speed [m/s]")
+    small.set_xlabel("average speed [m/s]")
     ax.set_ylabel("energy per weight and distance [-]")
+    small.set_ylabel("w_stat, w_imp [-]")
     figure = {"walking": "Fig. 4a", "running": "Fig. 4b"}.get(gait, "Fig. 4")
     ax.set_title(f"{gait}: the parts of the cost of transport ({figure})")
     if ylim is not None:
         ax.set_ylim(*ylim)
-    ax.grid(alpha=0.3)
+    for a in (ax, small):
+        a.grid(alpha=0.3)
     ax.legend(fontsize=7.5, loc="lower left")
+    small.legend(fontsize=7.5, loc="upper left", ncols=2)
     return fig
 
 
