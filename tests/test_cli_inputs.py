@@ -188,3 +188,19 @@ def test_the_command_exits_with_main_s_status_its_output_and_exit_handlers_compl
         "planar-biped: error: speed must be positive, got -1.0"
     ]
     assert bad.stdout.strip() == "exit handlers ran"
+
+
+@pytest.mark.parametrize(("robot", "noted"), [("human_five_link", False), ("rabbit", True)])
+def test_the_human_c_P_on_another_robot_is_said(robot: str, noted: bool, capsys) -> None:
+    """Without --cp another robot gets the human's calibrated c_P, and one line says so."""
+    import argparse
+
+    from planar_biped.defaults import DEFAULT_C_P
+    from planar_biped.model.robot import RobotSpec
+
+    args = argparse.Namespace(cp=None)
+    assert arguments.c_P_of(args, RobotSpec.of(robot)) == DEFAULT_C_P
+    err = capsys.readouterr().err
+    assert ("calibrate --robot" in err) == noted
+    assert arguments.c_P_of(argparse.Namespace(cp=1e-3), RobotSpec.of(robot)) == 1e-3
+    assert capsys.readouterr().err == ""

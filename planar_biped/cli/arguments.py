@@ -85,6 +85,26 @@ def check_scheduler(address: str | None) -> None:
         )
 
 
+def c_P_of(args: argparse.Namespace, spec: RobotSpec) -> float:
+    """``--cp``, else the default, with a one-line note on stderr when the default (the human
+    model's calibration) is applied to another robot, whose motors it does not describe."""
+    import sys
+
+    from planar_biped.defaults import DEFAULT_C_P, DEFAULT_ROBOT
+    from planar_biped.model.robot import RobotSpec
+
+    if args.cp is not None:
+        return args.cp
+    if spec.load().urdf_sha256 != RobotSpec.of(DEFAULT_ROBOT).load().urdf_sha256:
+        print(
+            f"note: c_P {DEFAULT_C_P:g} is the calibration of the {DEFAULT_ROBOT} model (its "
+            "walking cot at 2 m/s fitted to the paper's 0.1421); for this robot's motors give "
+            f"--cp, or fit one with planar-biped calibrate --robot {spec.urdf}",
+            file=sys.stderr,
+        )
+    return DEFAULT_C_P
+
+
 def format_metrics(gait: Gait) -> str:
     """One line: the gait, its speed and c_P, and the Table 1 quantities."""
     m = gait.metrics

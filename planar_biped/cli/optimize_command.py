@@ -11,7 +11,13 @@ import dataclasses
 import sys
 from typing import TYPE_CHECKING
 
-from planar_biped.cli.arguments import check_writable, format_metrics, problem_settings, robot_spec
+from planar_biped.cli.arguments import (
+    c_P_of,
+    check_writable,
+    format_metrics,
+    problem_settings,
+    robot_spec,
+)
 from planar_biped.errors import BadInput
 
 if TYPE_CHECKING:
@@ -38,13 +44,13 @@ def optimize(args: argparse.Namespace) -> int:
     from planar_biped.gait import load_gait, save_gait
     from planar_biped.gaits.optimize import check_inputs, optimize_gait
 
-    c_P = DEFAULT_C_P if args.cp is None else args.cp
-    check_inputs(args.speed, c_P, args.mu)
+    check_inputs(args.speed, DEFAULT_C_P if args.cp is None else args.cp, args.mu)
     settings = problem_settings(args)
     if args.out is not None:
         check_writable(args.out, "--out")
     spec = robot_spec(args)
     spec.load()  # a one-line error for a bad URDF before any progress output
+    c_P = c_P_of(args, spec)
     warm = load_gait(args.warm) if args.warm else None
     if warm is not None:
         _check_warm(warm, args.gait, spec, args.warm)

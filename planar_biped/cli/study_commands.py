@@ -11,7 +11,13 @@ import math
 import sys
 import time
 
-from planar_biped.cli.arguments import check_folder, check_scheduler, problem_settings, robot_spec
+from planar_biped.cli.arguments import (
+    c_P_of,
+    check_folder,
+    check_scheduler,
+    problem_settings,
+    robot_spec,
+)
 from planar_biped.errors import BadInput
 from planar_biped.progress import Progress, clock
 
@@ -28,16 +34,17 @@ def sweep(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     speeds = parse_speeds(args.speeds)
     gaits = list(dict.fromkeys(parse_gaits(args.gaits)))  # walking,walking: once
-    c_P = DEFAULT_C_P if args.cp is None else args.cp
-    check_inputs(speeds[0], c_P, args.mu)
+    check_inputs(speeds[0], DEFAULT_C_P if args.cp is None else args.cp, args.mu)
     settings = problem_settings(args)
+    spec = robot_spec(args)
+    c_P = c_P_of(args, spec)
     bar = Progress("sweep")
     try:
         result = run_sweep(
             args.out,
             speeds=speeds,
             gaits=gaits,
-            robot=robot_spec(args),
+            robot=spec,
             c_P=c_P,
             mu=args.mu,
             jobs=args.jobs,
