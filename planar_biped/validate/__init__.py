@@ -1,0 +1,28 @@
+"""The gait in an engine nobody here wrote: MuJoCo, with soft contact and plant errors.
+
+``mujoco`` is an optional extra (``pip install ".[mujoco]"``): this package imports without it,
+and a validation without it raises :class:`MujocoMissing` (one line, naming the extra).
+
+- :func:`validate_gait` runs a gait file in MuJoCo (model from its own URDF text, checked
+  against Pinocchio) and returns a :class:`ValidationReport`;
+- :func:`converge` reruns it at a stiffer contact and reports the change;
+- :func:`robustness` sweeps torque delay, pushes, trunk-mass error and epsilon.
+"""
+
+from planar_biped.validate.api import ConvergenceReport, converge, validate_gait
+from planar_biped.validate.engine import ModelMismatch, MujocoMissing, require_mujoco
+from planar_biped.validate.model import ContactSettings
+from planar_biped.validate.report import ValidationReport
+from planar_biped.validate.run import Push
+
+__all__ = [
+    "ContactSettings",
+    "ConvergenceReport",
+    "ModelMismatch",
+    "MujocoMissing",
+    "Push",
+    "ValidationReport",
+    "converge",
+    "require_mujoco",
+    "validate_gait",
+]
