@@ -18,6 +18,8 @@ DEFAULT_DEGREE = 6  # Bézier degree of the stance virtual constraints
 DEFAULT_NODES = 30  # Gauss-Legendre nodes of the stance quadrature
 FLIGHT_DEGREE = 3  # Bézier degree of the joints in flight (running)
 FLIGHT_NODES = 12  # Gauss-Legendre nodes of the flight quadrature
+MIN_DEGREE = 4  # lowest stance degree (a transition fixes alpha_0, alpha_1, alpha_M-1, alpha_M)
+MIN_FLIGHT_DEGREE = 2  # lowest flight degree: its first two points continue the stance
 DEFAULT_ROBOT = "human_five_link"
 SWEEP_STARTS = 1  # seeded initial guesses per sweep point besides the two continuations through it
 # IPOPT iterations a random start gets: one still unconverged then counts as a start that did
@@ -33,8 +35,15 @@ MIN_IMPULSE = 1e-3  # [N s per kg] normal touchdown impulse per unit of robot ma
 MIN_LIFTOFF_SPEED = 0.01  # [m/s] upward speed of the released foot just after a walking impact
 MIN_THETA_DOT = 0.2  # [rad/s] lower bound of theta_dot along the stance (monotonic phase)
 MIN_THETA_DOT_PLUS = 0.05  # [rad/s] theta_dot just after a running touchdown
+MIN_MOMENTUM_PLUS = 0.01  # [m^2/s] angular momentum per unit mass just after a running touchdown
 MIN_FLIGHT = 0.005  # [s] shortest flight phase the running optimizer may choose
+LONGEST_FLIGHT = 0.6  # [s] longest flight phase (human, Froude-scaled)
+MIN_LIFT_OFF_RATE = 0.3  # [rad/s] bounds of theta_dot at a running lift-off (human, scaled)
+MAX_LIFT_OFF_RATE = 30.0  # [rad/s]
+STANCE_SWEEP = 1.2  # [rad] largest |theta -+ - theta of the standing pose| of a stance
+MIN_WALK_SWEEP = 0.02  # [rad] smallest theta- - theta of the standing pose of a walking step
 MIN_STEP = 0.05  # [m] shortest step
+MIN_DELTA_GAP = 1e-3  # 1 - delta^2 at least this in walking: (L-)^2 (1 - delta^2) has no pole
 
 # ---- scales -------------------------------------------------------------------------------
 HUMAN_LEG_LENGTH = 0.954  # [m] hip height of the 80 kg / 1.8 m model (Froude scaling of guesses)
@@ -48,14 +57,18 @@ CONTINUATION_STEP = 0.2  # [m/s] largest speed step of that continuation (human,
 class ProblemSettings:
     """The discretization and design bounds of a gait NLP (hashable: a cache key).
 
-    ``degree`` and ``nodes``: stance Bézier degree and Gauss-Legendre nodes; ``clearance``
-    [m]: the swing foot's clearance at mid-step; ``min_flight`` [s]: the shortest flight.
+    ``degree`` and ``nodes``: stance Bézier degree (at least MIN_DEGREE) and Gauss-Legendre
+    nodes; ``clearance`` [m]: the swing foot's clearance at mid-step; ``min_flight`` [s]: the
+    shortest flight; ``flight_degree``: the Bézier degree of the joints in flight (at least
+    MIN_FLIGHT_DEGREE; running only, recorded in running gait files' parameters). The fields
+    keep their order (positional callers); ``flight_degree`` is the last.
     """
 
     degree: int = DEFAULT_DEGREE
     nodes: int = DEFAULT_NODES
     clearance: float = SWING_CLEARANCE
     min_flight: float = MIN_FLIGHT
+    flight_degree: int = FLIGHT_DEGREE
 
 
 DEFAULT_SETTINGS = ProblemSettings()

@@ -1,12 +1,14 @@
-"""The flight phase of running: its NLP side and its sampling side.
+"""The flight phase of running: its NLP rows and its sampling.
 
-In flight the joints follow degree-3 Bézier curves in s_f = t / T_f, the centre of mass is
-ballistic and the angular momentum about it constant, which gives the pitch
-(:class:`~planar_biped.hzd.zero_dynamics.FlightZeroDynamics`). NLP side
-(:func:`flight_terms`): the pitch by quadrature of its rate, the feet above the ground, the
-electric energy through slacks, and the touchdown state. Sampling side
-(:func:`flight_samples`, :func:`flight_checks`): the pitch by quadrature of its rate and the phase
-sampled with the same formulas, then re-checked densely.
+In flight the joints follow Bézier curves of the flight degree (the paper's 3) in
+s_f = t / T_f in [0, 1], the centre of mass is ballistic (world frame, x forward, z up, m)
+and the angular momentum about it L_c [kg m^2/s] constant, which gives the pitch
+(:class:`~planar_biped.hzd.zero_dynamics.FlightZeroDynamics`). NLP rows
+(:func:`flight_terms`): one call of the compiled :func:`flight_kernel` per Gauss node, the
+pitch by quadrature of its rate, the feet above the ground, the electric energy (eq. 6)
+through slacks, and the touchdown state. Sampling side (:func:`flight_samples`,
+:func:`flight_checks`): the pitch by quadrature of its rate and the phase sampled with the
+same formulas, then re-checked densely.
 """
 
 from __future__ import annotations
@@ -17,13 +19,8 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from planar_biped.gaits.stance import (
-    HEIGHT_TOLERANCE,
-    ImposedLimits,
-    LimitRows,
-    constrain_efforts,
-    limit_checks,
-)
+from planar_biped.gaits.limits import Limits, constrain_efforts, limit_checks
+from planar_biped.gaits.stance import HEIGHT_TOLERANCE
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import cumulative_simpson, hermite
 from planar_biped.hzd.quadrature import Quadrature
@@ -50,47 +47,7 @@ class FlightTerms:
     work: ca.SX  # [J] electric energy of the flight (through the slacks)
 
 
-def flight_terms(
-    nlp: NLP,
-    fz: FlightZeroDynamics,
-    Qf: Quadrature,
-    sigma_f: ca.SX,
-    *,
-    alpha_f: ca.SX,
-    T_f: ca.SX,
-    q_lo: ca.SX,
-    com_lo: ca.SX,
-    vcom_lo: ca.SX,
-    L_com: ca.SX,
-    c_P: ca.SX,
-    limits: ImposedLimits | LimitRows | None = None,
-) -> FlightTerms:
-    """Adds the flight constraints to ``nlp``: both feet above the ground at the nodes and at
-    touchdown, foot 1 on the ground at T_f, the URDF's effort limits at the nodes (into
-    ``limits``; None: not imposed, only checked densely), slacks >= electric power (eq. 6)."""
-    rates = ca.vertcat(*[fz.pitch_rate(float(s), alpha_f, T_f, L_com) for s in Qf.nodes])
-    pitch_nodes = q_lo[2] + T_f * (ca.DM(Qf.cumulative) @ rates)
-    pitch_td = q_lo[2] + T_f * ca.dot(ca.DM(Qf.weights), rates)
-    units = Scales.of(fz.robot)  # every row in the robot's units (model.scales)
-    energy_rate = []
-    for k, s in enumerate(Qf.nodes):
-        o = named(fz.node, float(s), alpha_f, T_f, pitch_nodes[k], com_lo, vcom_lo, L_com)
-        power = o["u"] * o["v"][3:]
-        energy_rate.append((c_P * o["u"] ** 2 + power) * T_f)  # [J] per unit s_f
-        nlp.constrain("feet above ground in flight", o["foot0"][1], scale=units.length)
-        nlp.constrain("feet above ground in flight", o["foot1"][1], scale=units.length)
-        if limits is not None:
-            constrain_efforts(limits, fz.robot, o["u"])
-    energy_rate = ca.horzcat(*energy_rate)
-    nlp.constrain("flight slack >= electric power", sigma_f - energy_rate, scale=units.energy)
-    td = named(fz.node, 1.0, alpha_f, T_f, pitch_td, com_lo, vcom_lo, L_com)
-    nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0, scale=units.length)
-    nlp.constrain("feet above ground in flight", td["foot0"][1], scale=units.length)
-    work = ca.sum1(sigma_f) @ ca.DM(Qf.weights)
-    return FlightTerms(td["q"], td["v"], td["foot1"], energy_rate, work)
-
-
-# ---- NLP side, kernel form (gaits.kernel_form) -----------------------------------------
+# ---- NLP side: the kernel (nlp.kernel_form) -------------------------------------------
 FLIGHT_ROWS = ["flight slack >= electric power"] * 4
 # the kernel's terms: pitch rate, u (4), electric energy per unit s_f (4), the feet from the
 # centre of mass at zero pitch (2 + 2)
@@ -99,7 +56,7 @@ FLIGHT_FOOT = (slice(9, 11), slice(11, 13))
 
 
 def flight_kernel(fz: FlightZeroDynamics) -> NodeKernel:
-    """The flight at one quadrature node as a kernel K(u, p) (gaits.kernel_form).
+    """The flight at one quadrature node as a kernel K(u, p) (nlp.kernel_form).
 
     u = (qb (4), dqb/ds (4), d2qb/ds2 (4), T_f, L_c, sigma_f (4)), p = (s_f, c_P). In flight
     the torques, the pitch rate and the feet relative to the centre of mass do not depend on
@@ -131,7 +88,7 @@ def _rotated(pitch, offset):
     return ca.vertcat(c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1])
 
 
-def flight_node_terms(
+def flight_terms(
     nlp: NLP,
     fz: FlightZeroDynamics,
     kernel: NodeKernel,
@@ -145,11 +102,14 @@ def flight_node_terms(
     vcom_lo: ca.SX,
     L_com: ca.SX,
     c_P: ca.SX,
-    limits: ImposedLimits | LimitRows | None = None,
+    limits: Limits | None = None,
 ) -> FlightTerms:
-    """:func:`flight_terms` of the kernel form: one kernel call per node (``alpha_f``, ``T_f``
-    and ``L_com`` linear in the variables: lifted); the pitch (the integral of the kernels'
-    pitch rates) and the ballistic centre of mass place the feet."""
+    """Adds the flight's rows to ``nlp``: one kernel call per node (``alpha_f``, ``T_f`` [s]
+    and ``L_com`` [kg m^2/s] linear in the variables: lifted), both feet above the ground at
+    the nodes and at touchdown (the pitch, the integral of the kernels' pitch rates, and the
+    ballistic centre of mass from ``com_lo``, ``vcom_lo`` at lift-off place them), foot 1 on
+    the ground at T_f, the URDF's effort limits at the nodes (into ``limits``; None: not
+    imposed, only checked densely), slacks >= electric power (eq. 6)."""
     units = Scales.of(fz.robot)
     g_vec = ca.DM([0.0, -fz.robot.gravity_acceleration])
     terms = []

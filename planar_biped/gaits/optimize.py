@@ -23,15 +23,17 @@ from planar_biped.defaults import (
     DEFAULT_MU,
     DEFAULT_NODES,
     DEFAULT_ROBOT,
+    FLIGHT_DEGREE,
     MAX_CONTINUATION,
+    MIN_DEGREE,
     MIN_FLIGHT,
+    MIN_FLIGHT_DEGREE,
     RANDOM_START_ITERATIONS,
     SWING_CLEARANCE,
     ProblemSettings,
 )
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import GAITS, Gait
-from planar_biped.gaits.problem import check_form, nlp_form
 from planar_biped.model.robot import RobotSpec
 
 BEST_WITHIN = 1e-3  # a start "reached the best" when its cot is within 0.1 % of it
@@ -56,22 +58,22 @@ def problem_for(
     *,
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
-    form: str | None = None,
+    flight_degree: int = FLIGHT_DEGREE,
 ):
-    """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec);
-    ``form``: kernel or condensed (default: ``PLANAR_BIPED_NLP``, else kernel)."""
+    """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec), of the
+    settings :class:`~planar_biped.defaults.ProblemSettings` names."""
     spec = RobotSpec.of(robot)
-    settings = ProblemSettings(int(degree), int(nodes), float(clearance), float(min_flight))
-    form = check_form(form) if form else nlp_form()
-    return _problem(spec, spec.load().urdf_sha256, gait, settings, form)
+    settings = ProblemSettings(
+        int(degree), int(nodes), float(clearance), float(min_flight), int(flight_degree)
+    )
+    return _problem(spec, spec.load().urdf_sha256, gait, settings)
 
 
 @lru_cache(maxsize=8)
-def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings, form: str):
+def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings):
     """Keyed on the URDF's content too: an edited URDF gets a new problem."""
     robot = spec.load()
-    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance,
-              "form": form}  # fmt: skip
+    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance}
     if gait == "walking":
         from planar_biped.gaits.walking import WalkingProblem
 
@@ -79,7 +81,8 @@ def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings
     if gait == "running":
         from planar_biped.gaits.running import RunningProblem
 
-        return RunningProblem(robot, **common, min_flight=settings.min_flight)
+        flight = {"min_flight": settings.min_flight, "flight_degree": settings.flight_degree}
+        return RunningProblem(robot, **common, **flight)
     raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
 
 
@@ -94,6 +97,7 @@ def optimize_gait(
     nodes: int = DEFAULT_NODES,
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
+    flight_degree: int = FLIGHT_DEGREE,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     starts: int = 1,
@@ -103,8 +107,8 @@ def optimize_gait(
 
     ``robot`` is a URDF path, a shipped name or a :class:`RobotSpec` (URDF and mapping);
     ``c_P`` [W/(N m)^2] the motor loss coefficient; ``mu`` the friction coefficient;
-    ``degree``, ``nodes``, ``clearance`` [m] and ``min_flight`` [s] the NLP's settings
-    (:class:`~planar_biped.defaults.ProblemSettings`);
+    ``degree``, ``nodes``, ``clearance`` [m], ``min_flight`` [s] and ``flight_degree`` the
+    NLP's settings (:class:`~planar_biped.defaults.ProblemSettings`);
     ``warm_start`` a neighbouring solution of the same gait and robot (continuation);
     ``also_cold`` also solves from the default guess and keeps the cheaper converged gait
     (local optima). ``starts`` > 1 also solves from ``starts - 1`` seeded random initial
@@ -116,7 +120,7 @@ def optimize_gait(
     """
     if not isinstance(starts, int) or starts < 1:
         raise BadInput(f"starts must be a positive integer, got {starts!r}")
-    settings = (degree, nodes, clearance, min_flight)
+    settings = (degree, nodes, clearance, min_flight, flight_degree)
     problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
     tried = [_first_start(problem, solve, gait, speed, warm_start, also_cold)]
     tried += [_random_start(problem, solve, speed, k, seed) for k in range(1, starts)]
@@ -135,6 +139,7 @@ def optimize_start(
     nodes: int = DEFAULT_NODES,
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
+    flight_degree: int = FLIGHT_DEGREE,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     seed: int = 0,
@@ -144,14 +149,14 @@ def optimize_start(
     ``start`` k > 0 the k-th seeded random start. Returns its gait (None: no point to
     sample) and the reasons of the points that gave none; :func:`best_of_starts` of a
     point's starts is :func:`optimize_gait`'s result."""
-    settings = (degree, nodes, clearance, min_flight)
+    settings = (degree, nodes, clearance, min_flight, flight_degree)
     problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
     if start == 0:
         return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
     return _random_start(problem, solve, speed, start, seed), unsampled
 
 
-def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight):
+def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight, flight_degree):
     """The inputs checked (one-line BadInput), then (problem, solve, unsampled): the gait's
     NLP, one sampled solve of it (:func:`_attempt`) and the reasons of the solver points
     that gave no gait to sample."""
@@ -163,8 +168,15 @@ def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight):
         raise BadInput(f"clearance must be a non-negative length [m], got {clearance!r}")
     if not (math.isfinite(min_flight) and min_flight > 0):
         raise BadInput(f"min_flight must be a positive duration [s], got {min_flight!r}")
+    for name, value, lowest in (
+        ("degree", degree, MIN_DEGREE),
+        ("flight_degree", flight_degree, MIN_FLIGHT_DEGREE),
+    ):
+        if not isinstance(value, int) or value < lowest:
+            raise BadInput(f"{name} must be an integer of at least {lowest}, got {value!r}")
     # a clear error for a bad URDF first
-    problem = problem_for(spec, gait, degree, nodes, clearance=clearance, min_flight=min_flight)
+    flight = {"min_flight": min_flight, "flight_degree": flight_degree}
+    problem = problem_for(spec, gait, degree, nodes, clearance=clearance, **flight)
     unsampled: list[str] = []
     solve = functools.partial(
         _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf

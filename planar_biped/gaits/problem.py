@@ -1,194 +1,51 @@
-"""What the walking and running NLPs share: the touchdown with the HZD invariance conditions,
-solving at a speed, and sampling the result.
+"""What the walking and running NLPs share: the stance's zero dynamics and kernels, solving
+at a speed with the URDF's limits set aside then imposed, and the effort retries.
 
 A subclass builds ``self.nlp`` (:class:`~planar_biped.nlp.program.NLP`) and ``self.outputs`` (a
 function of the variables and parameters whose outputs include every field of its orbit
 dataclass, ``cot`` and the slack integrands), and provides ``guess(speed)`` and the
-``sample(problem, orbit, solution, ...)`` that turns an orbit into a gait.
-
-Touchdown (Westervelt et al. 2007, Thm. 6.2 and section 6.3.1): a rigid impact of foot 1
-(:class:`~planar_biped.model.functions.RobotFunctions` ``impact``), then the legs are
-relabelled; the post-impact state lies on the stance zero-dynamics manifold when alpha_0 is
-the relabelled pre-impact joint configuration and alpha_1 = alpha_0 + (theta- - theta+) / M
-qb_dot+ / theta_dot+ (:func:`post_impact`).
+``sample(orbit, solution, ...)`` that turns an orbit into a gait. The rows of each phase are
+written once, as calls of its kernels: the stance (:mod:`~planar_biped.gaits.stance`), the
+flight (:mod:`~planar_biped.gaits.flight`) and the touchdown
+(:mod:`~planar_biped.gaits.touchdown`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import casadi as ca
 import numpy as np
 
-from planar_biped.defaults import MIN_IMPULSE
-from planar_biped.errors import BadInput
+from planar_biped.defaults import DEFAULT_MU, MIN_DEGREE
 from planar_biped.gait import Gait
-from planar_biped.gaits.stance import (
-    LIMIT_TOLERANCE,
-    ImposedLimits,
-    LimitRows,
-    end_kernel,
-    end_terms,
-    stance_kernel,
-)
+from planar_biped.gaits.limits import LIMIT_TOLERANCE, ImposedLimits, LimitRows, Limits
+from planar_biped.gaits.stance import end_kernel, stance_kernel
+from planar_biped.hzd.bezier import bezier, fit_bezier
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import StanceZeroDynamics
-from planar_biped.model.functions import RobotFunctions, named
+from planar_biped.model.functions import RobotFunctions
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 from planar_biped.nlp.compiled import load_kernels
-from planar_biped.nlp.kernel_form import NodeKernel, split_terms
 from planar_biped.nlp.program import NLP, Solution
 
 LIMIT_SLACK = 1e-9  # [rad], [effort]: a relaxed optimum within this of the URDF limits keeps them
 EFFORT_RETRIES = 3  # re-solves with the nodes' effort bound tightened by the dense overshoot
 
 
-@dataclass
-class PostImpact:
-    """The touchdown of foot 1 as NLP expressions (legs relabelled where said)."""
-
-    v_plus: ca.SX  # (7,) velocity after the impact (old labels)
-    impulse: ca.SX  # (2,) [N s] on foot 1
-    released_foot_velocity: ca.SX  # (2,) [m/s] of foot 0 after the impact
-    theta_dot: ca.SX  # theta_dot+ (relabelled): per unit theta_dot- for walking, [rad/s] running
-    joint_rates: ca.SX  # (4,) qb_dot+ (relabelled), same unit as theta_dot
+FIT_SAMPLES = 60  # phases at which a stance's curves are sampled to fit Bézier points
+FLIGHT_FIT_SAMPLES = 30  # the same for a flight's
 
 
-def post_impact(
-    functions: RobotFunctions, zd: StanceZeroDynamics, q: ca.SX, v: ca.SX
-) -> PostImpact:
-    """The impact of foot 1 at (q, v-) and the relabelled post-impact rates."""
-    o = named(functions.impact, q, v)
-    v_rel = ca.DM(functions.robot.swap_matrix) @ o["v_plus"]
-    joint_rates = v_rel[3:]
-    theta_dot = v_rel[2] + ca.dot(ca.DM(zd.c_b), joint_rates)
-    return PostImpact(o["v_plus"], o["impulse"], o["foot0_velocity"], theta_dot, joint_rates)
-
-
-IMPACT_TERMS = {"v_plus": 7, "impulse": 2, "released_foot_velocity": 2, "theta_dot": 1,
-                "joint_rates": 4, "momentum": 1}  # fmt: skip
-
-
-def _impact_terms(functions: RobotFunctions, zd: StanceZeroDynamics, q, v, foot1) -> list:
-    """The :data:`IMPACT_TERMS` of the impact of foot 1 (at ``foot1``) at (q, v-)."""
-    post = post_impact(functions, zd, q, v)
-    momentum = functions.momentum(q, post.v_plus, foot1)
-    return [post.v_plus, post.impulse, post.released_foot_velocity, post.theta_dot,
-            post.joint_rates, momentum]  # fmt: skip
-
-
-def impact_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKernel:
-    """The stance's end with the impact of foot 1 there, for a unit theta_dot- (walking): an
-    end kernel (:func:`~planar_biped.gaits.stance.end_kernel`) whose terms are END_TERMS, then
-    :data:`IMPACT_TERMS` (:func:`post_impact`; ``momentum``: L+ about foot 1). Compiled with
-    the other kernels, it keeps the impact's 9 x 9 system and its second derivatives out of
-    the NLP's outer graph."""
-    u_in, p = ca.SX.sym("u", 14), ca.SX.sym("p", 1)
-    end = end_terms(zd, u_in)
-    impact = _impact_terms(functions, zd, end["q"], end["v_dir"], end["swing_foot"])
-    terms = ca.vertcat(*end.values(), *impact)
-    return NodeKernel.of("stance_impact", u_in, p, ca.SX(0, 1), terms, [], [], [])
-
-
-def touchdown_kernel(functions: RobotFunctions, zd: StanceZeroDynamics) -> NodeKernel:
-    """The impact of foot 1 after a flight (running): u = (pitch [rad], q_b (4) [rad], v- (7)),
-    terms :data:`IMPACT_TERMS`. Evaluated with the base at the origin: neither the impact nor
-    the angular momentum about the landing foot depends on where the robot is."""
-    u_in, p = ca.SX.sym("u", 12), ca.SX.sym("p", 1)
-    q = ca.vertcat(0, 0, u_in[:5])
-    foot1 = functions.kinematics(q)[1]
-    terms = ca.vertcat(*_impact_terms(functions, zd, q, u_in[5:], foot1))
-    return NodeKernel.of("touchdown", u_in, p, ca.SX(0, 1), terms, [], [], [])
-
-
-def impact_of(terms: dict[str, ca.SX]) -> PostImpact:
-    """The :class:`PostImpact` in the terms of an :func:`impact_kernel` or
-    :func:`touchdown_kernel` call (by name)."""
-    return PostImpact(terms["v_plus"], terms["impulse"], terms["released_foot_velocity"],
-                      terms["theta_dot"], terms["joint_rates"])  # fmt: skip
-
-
-def touchdown(
-    nlp: NLP, kernel: NodeKernel, q, v, joints, units: Scales, prefix: str = ""
-) -> tuple[dict[str, ca.SX], ca.SX]:
-    """A call of :func:`touchdown_kernel` at (q, v-): its inputs that are not linear in the
-    variables lifted (the pitch, v-; ``joints`` are q_b there, the last Bézier points). Returns
-    the impact's terms (:data:`IMPACT_TERMS`) and the lifted pitch [rad]."""
-    pitch = nlp.lift(f"{prefix}touchdown_pitch", q[2])
-    u = ca.vertcat(
-        pitch,
-        joints,
-        nlp.lift(f"{prefix}touchdown_base_velocity", v[:2], scale=units.speed),
-        nlp.lift(f"{prefix}touchdown_rates", v[2:], scale=units.rate),
-    )
-    return split_terms(nlp.node(kernel, u, ca.DM([0.0])), IMPACT_TERMS), pitch
-
-
-def second_points(alpha_0: ca.SX, span: ca.SX, degree: int, post: PostImpact) -> ca.SX:
-    """alpha_1: the velocity part of the HZD invariance condition (the Bézier slope at s = 0)."""
-    return alpha_0 + span / degree * post.joint_rates / post.theta_dot
-
-
-def constrain_impulse(nlp: NLP, impulse: ca.SX, mu: ca.SX, robot: Robot, unit: float) -> None:
-    """Lambda_z > 0 (per unit mass, at least MIN_IMPULSE) and the impulse in the friction cone.
-
-    ``unit`` is the robot's unit of the impulse per mass (model.scales): its speed for a
-    physical impulse [m/s], its length for walking's impulse per unit theta_dot- [m]; the
-    rows and the bound are in it.
-    """
-    mass = robot.mass
-    lowest = MIN_IMPULSE * unit
-    nlp.constrain("touchdown impulse Lambda_z > 0", impulse[1] / mass, lowest, scale=unit)
-    nlp.constrain("impulse friction", (mu * impulse[1] - impulse[0]) / mass, scale=unit)
-    nlp.constrain("impulse friction", (mu * impulse[1] + impulse[0]) / mass, scale=unit)
-
-
-def constrain_knees(
-    nlp: NLP, robot: Robot, points: ca.SX, limits: ImposedLimits | LimitRows | None = None
-) -> None:
-    """Knees not hyperextended, and the URDF's position limits [rad] (into ``limits``; None:
-    not imposed, only checked densely), at Bézier points that are expressions (alpha_0,
-    alpha_1, the first flight points), not bounded variables."""
-    for leg in robot.legs:
-        flexion = points[leg.knee_index - 3] - robot.standing[leg.knee_index]
-        nlp.constrain("knee not hyperextended", leg.knee_sign * flexion)
-    for k, (lower, upper) in enumerate(robot.position_limits):
-        if limits is not None and (np.isfinite(lower) or np.isfinite(upper)):
-            name = f"position limit of {robot.joint_names[k]}"
-            limits.constrain(name, points[k], max(lower, -1e20), min(upper, 1e20))
-
-
-def constrain_relabelled(
-    nlp: NLP, robot: Robot, points: ca.SX, limits: ImposedLimits | LimitRows
-) -> None:
-    """The limits at the relabelled points alpha_0 = R alpha_M, needed only when the two legs'
-    URDF limits differ (otherwise R maps the bounds of alpha_M onto themselves)."""
-    lower, upper = robot.position_limits.T
-    swap = robot.swap_matrix[3:, 3:]
-    flipped = np.sort(np.stack([swap @ np.nan_to_num(lower), swap @ np.nan_to_num(upper)]), 0)
-    same = np.allclose(flipped, np.stack([np.nan_to_num(lower), np.nan_to_num(upper)]))
-    if not same:
-        constrain_knees(nlp, robot, points, limits)
-
-
-NLP_FORMS = ("kernel", "condensed")
-
-
-def nlp_form() -> str:
-    """The gait NLPs' form: ``PLANAR_BIPED_NLP`` = kernel (default: per-node kernels, compiled,
-    gaits.kernel_form) or condensed (the previous form: one SX graph differentiated whole)."""
-    return check_form(os.environ.get("PLANAR_BIPED_NLP", "kernel").strip() or "kernel")
-
-
-def check_form(form: str) -> str:
-    """``form`` if it is one of :data:`NLP_FORMS`, else BadInput."""
-    if form not in NLP_FORMS:
-        raise BadInput(f"the NLP form must be one of {', '.join(NLP_FORMS)}, got {form!r}")
-    return form
+def refit(alpha, degree: int, samples: int = FIT_SAMPLES) -> np.ndarray:
+    """Bézier points ``alpha`` (4 x (M + 1)) [rad] as points of ``degree``: themselves when
+    M is the degree, else the least-squares fit of their curve at ``samples`` phases."""
+    alpha = np.asarray(alpha, dtype=float)
+    if alpha.shape == (4, degree + 1):
+        return alpha
+    s = np.linspace(0, 1, samples)
+    return fit_bezier(bezier(alpha, s)[0], s, degree)
 
 
 class GaitProblem:
@@ -206,32 +63,50 @@ class GaitProblem:
         degree: int,
         nodes: int,
         functions: RobotFunctions | None,
-        form: str | None = None,
     ) -> None:
-        """The stance-phase parts both gaits share: the zero dynamics and the quadrature."""
+        """The stance-phase parts both gaits share: the zero dynamics, the quadrature and the
+        stance kernels."""
+        if degree < MIN_DEGREE:
+            raise ValueError(f"stance Bézier degree must be at least {MIN_DEGREE}, got {degree}")
         self.robot = robot
         self.degree = degree
         self.functions = functions or RobotFunctions(robot)
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
         self.units = Scales.of(robot)  # the NLP's rows and variables in the robot's units
-        self.kernel_form = (check_form(form) if form else nlp_form()) == "kernel"
-        self.kernel = stance_kernel(self.zd) if self.kernel_form else None
-        self.end_kernel = end_kernel(self.zd) if self.kernel_form else None
+        self.kernel = stance_kernel(self.zd)
+        self.end_kernel = end_kernel(self.zd)
         # [rad] theta of the standing pose: the stance leg's angle from the vertical is
         # theta - theta_standing (0 for a URDF standing at q = 0)
         stand = robot.standing
         self.theta_standing = float(stand[2] + self.zd.c_b @ stand[3:])
 
+    kind: ClassVar[str]  # "walking" or "running"
+
     def _build(self, limited: bool = False) -> NLP:
+        """The NLP; with ``limited`` the URDF's limits are constraints, else set aside (and
+        this problem's ``nlp``, ``outputs`` and ``limit_margin`` are set)."""
+        nlp = self.new_nlp()
+        limits = ImposedLimits(nlp) if limited else LimitRows()
+        speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
+        outputs = self._rows(nlp, limits, speed, c_P, mu)
+        if limited:
+            nlp.build()
+            return nlp
+        self.limit_margin = limits.function(nlp)
+        self.outputs = nlp.function(f"{self.kind}_outputs", outputs)
+        nlp.build()
+        self.nlp = nlp
+        return nlp
+
+    def _rows(self, nlp: NLP, limits: Limits, speed, c_P, mu) -> dict:
+        """The gait's variables, rows and objective in ``nlp`` (parameters: speed [m/s], c_P
+        [W/(N m)^2], mu); returns the named outputs."""
         raise NotImplementedError
 
     def new_nlp(self) -> NLP:
-        """An empty NLP of this problem's form (kernel form: the kernels compiled)."""
-        nlp = NLP()
-        if self.kernel_form:
-            nlp.kernel_loader = load_kernels
-        return nlp
+        """An empty NLP whose kernels are compiled (:mod:`planar_biped.nlp.compiled`)."""
+        return NLP(kernel_loader=load_kernels)
 
     def limited_nlp(self) -> NLP:
         """The NLP with the URDF's limits as constraints (built on first use)."""
@@ -257,7 +132,7 @@ class GaitProblem:
         }
 
     def output_values(
-        self, x: np.ndarray, speed: float, c_P: float = 0.0, mu: float = 0.8
+        self, x: np.ndarray, speed: float, c_P: float = 0.0, mu: float = DEFAULT_MU
     ) -> dict[str, Any]:
         """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
         values = self.outputs(x, [speed, c_P, mu])
@@ -272,7 +147,7 @@ class GaitProblem:
         speed: float,
         *,
         c_P: float,
-        mu: float = 0.8,
+        mu: float = DEFAULT_MU,
         guess: np.ndarray | None = None,
         multipliers: dict | None = None,
         effort_share: float | None = None,
@@ -311,7 +186,7 @@ class GaitProblem:
         speed: float,
         *,
         c_P: float,
-        mu: float = 0.8,
+        mu: float = DEFAULT_MU,
         guess: np.ndarray | None = None,
         multipliers: dict | None = None,
         urdf_given: str | None = None,

@@ -23,45 +23,38 @@ from planar_biped.defaults import (
     DEFAULT_NODES,
     FLIGHT_DEGREE,
     FLIGHT_NODES,
+    LONGEST_FLIGHT,
+    MAX_LIFT_OFF_RATE,
     MIN_FLIGHT,
+    MIN_FLIGHT_DEGREE,
+    MIN_LIFT_OFF_RATE,
     MIN_STEP,
     MIN_THETA_DOT_PLUS,
+    STANCE_SWEEP,
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.flight import (
-    flight_checks,
-    flight_kernel,
-    flight_node_terms,
-    flight_samples,
-    flight_terms,
-)
-from planar_biped.gaits.problem import (
-    GaitProblem,
-    constrain_impulse,
-    constrain_knees,
-    constrain_relabelled,
-    impact_of,
-    post_impact,
-    second_points,
-    touchdown,
-    touchdown_kernel,
-)
+from planar_biped.gaits.flight import flight_checks, flight_kernel, flight_samples, flight_terms
+from planar_biped.gaits.limits import Limits, constrain_knees, constrain_relabelled, knee_bounds
+from planar_biped.gaits.problem import FIT_SAMPLES, FLIGHT_FIT_SAMPLES, GaitProblem, refit
 from planar_biped.gaits.stance import (
     FORCE_TOLERANCE,
-    ImposedLimits,
-    LimitRows,
-    knee_bounds,
     stance_checks,
     stance_end,
     stance_in_time,
-    stance_integrals,
-    stance_node_terms,
     stance_nodes,
     stance_samples,
     stance_terms,
 )
-from planar_biped.hzd.bezier import bezier, fit_bezier
+from planar_biped.gaits.touchdown import (
+    constrain_impulse,
+    constrain_positive_momentum,
+    impact_of,
+    second_points,
+    touchdown,
+    touchdown_kernel,
+)
+from planar_biped.hzd.bezier import fit_bezier
 from planar_biped.hzd.orbits import RunningOrbit
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
@@ -86,6 +79,7 @@ class RunningProblem(GaitProblem):
     """The running NLP for one robot and discretization; solve per speed."""
 
     orbit_type = RunningOrbit
+    kind = "running"
 
     def __init__(
         self,
@@ -98,121 +92,62 @@ class RunningProblem(GaitProblem):
         clearance: float = SWING_CLEARANCE,
         min_flight: float = MIN_FLIGHT,
         functions: RobotFunctions | None = None,
-        form: str | None = None,
     ) -> None:
-        if flight_degree < 3:
-            raise ValueError("flight Bézier degree must be at least 3")
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, form=form)
+        if flight_degree < MIN_FLIGHT_DEGREE:
+            raise ValueError(
+                f"flight Bézier degree must be at least {MIN_FLIGHT_DEGREE}, got {flight_degree}"
+            )
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
         self.flight_degree = flight_degree
         self.swing_clearance = clearance  # [m]
         self.min_flight = min_flight  # [s]
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.flight_quadrature = gauss_legendre(flight_nodes)
-        self.flight_kernel = flight_kernel(self.fz) if self.kernel_form else None
-        kernel = touchdown_kernel(self.functions, self.zd) if self.kernel_form else None
-        self.touchdown_kernel = kernel
+        self.flight_kernel = flight_kernel(self.fz)
+        self.touchdown_kernel = touchdown_kernel(self.functions, self.zd)
         self._build()
 
-    def _build(self, limited: bool = False) -> NLP:
-        """The NLP; with ``limited`` the URDF's limits are constraints, else set aside (and
-        this problem's ``nlp``, ``outputs`` and ``limit_margin`` are set)."""
-        robot, zd, fz, fn = self.robot, self.zd, self.fz, self.functions
-        Q, Qf = self.quadrature, self.flight_quadrature
-        M, Mf = self.degree, self.flight_degree
-        m, g = robot.mass, robot.gravity_acceleration
-        weight = m * g
-        units = self.units  # rows and variables in the robot's units (model.scales)
-        c_b = ca.DM(zd.c_b)
-        R_b = ca.DM(zd.swap_joints())
-        nlp = self.new_nlp()
-        limits = ImposedLimits(nlp) if limited else LimitRows()
-        speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
-        A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
+    def _rows(self, nlp: NLP, limits: Limits, speed, c_P, mu) -> dict[str, ca.SX]:
+        """The step's variables, rows and objective; returns the outputs (the orbit's fields,
+        the cot, the slacks' integrands)."""
+        robot, zd, Q, Qf = self.robot, self.zd, self.quadrature, self.flight_quadrature
+        M, Mf, units = self.degree, self.flight_degree, self.units
         th_0 = self.theta_standing
-        th_p = nlp.variable("theta_plus", 1, 1, th_0 - 1.2, th_0 - 0.0)
-        th_m = nlp.variable("theta_minus", 1, 1, th_0 + 0.0, th_0 + 1.2)
-        thd_m = nlp.variable(
-            "theta_dot_minus", 1, 1, 0.3 * units.rate, 30.0 * units.rate, scale=units.rate
-        )
+        A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
+        th_p = nlp.variable("theta_plus", 1, 1, th_0 - STANCE_SWEEP, th_0 - 0.0)
+        th_m = nlp.variable("theta_minus", 1, 1, th_0 + 0.0, th_0 + STANCE_SWEEP)
+        rates = (MIN_LIFT_OFF_RATE * units.rate, MAX_LIFT_OFF_RATE * units.rate)
+        thd_m = nlp.variable("theta_dot_minus", 1, 1, *rates, scale=units.rate)
         Af = nlp.variable("alpha_flight", 4, Mf - 1, *knee_bounds(robot, Mf - 1))
-        longest = max(0.6 * units.time, 2 * self.min_flight)  # [s] 0.6 s for the human
+        longest = max(LONGEST_FLIGHT * units.time, 2 * self.min_flight)  # [s]
         T_f = nlp.variable("flight_duration", 1, 1, self.min_flight, longest, scale=units.time)
         sigma = nlp.variable("slack", 4, Q.size, 0.0, np.inf, scale=units.energy)
         sigma_f = nlp.variable("slack_flight", 4, Qf.size, 0.0, np.inf, scale=units.energy)
-
-        alpha_M = A[:, -1]
-        alpha_0 = R_b @ Af[:, -1]
-        span = th_m - th_p
-        # lift-off state (alpha_0 and alpha_1 do not enter at s = 1: placeholders)
-        if self.kernel_form:  # alpha_1 lifted: the kernels' inputs linear in the variables
-            alpha_1 = nlp.variable("alpha_1", 4, 1)
-            alpha = ca.horzcat(alpha_0, alpha_1, A)
-            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
-            lo = dict(ends[1][1], v=ends[1][1]["v_dir"] * thd_m)
-        else:
-            lo = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, thd_m)
-        q_lo, v_lo = lo["q"], lo["v"]
-        com_lo = named(fn.kinematics, q_lo)["com"]
-        vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
-        alpha_f1 = alpha_M + T_f / Mf * v_lo[3:]
-        if self.flight_kernel is not None:  # the flight kernels' inputs linear in the variables
-            L_com = nlp.lift("L_com", L_com, scale=characteristic_momentum(robot))
-            alpha_f1 = nlp.lift("alpha_flight_1", alpha_f1)
-        alpha_f = ca.horzcat(alpha_M, alpha_f1, Af)
-        constrain_knees(nlp, robot, alpha_f[:, 1], limits)
-        where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
-                 "vcom_lo": vcom_lo, "L_com": L_com, "c_P": c_P, "limits": limits}  # fmt: skip
-        if self.flight_kernel is not None:
-            flight = flight_node_terms(nlp, fz, self.flight_kernel, Qf, sigma_f, **where)
-        else:
-            flight = flight_terms(nlp, fz, Qf, sigma_f, **where)
-        q_td, foot1_td = flight.q_touchdown, flight.foot1_touchdown
-        if self.kernel_form:  # the touchdown kernel's inputs lifted: pitch and v-
-            # q_td[3:]: the flight's last Bézier points, variables
-            impact, _ = touchdown(nlp, self.touchdown_kernel, q_td, flight.v_touchdown,
-                                  q_td[3:], units)  # fmt: skip
-            post, L_plus = impact_of(impact), impact["momentum"]
-        else:
-            post = post_impact(fn, zd, q_td, flight.v_touchdown)
-            L_plus = fn.momentum(q_td, post.v_plus, foot1_td)
-        constrain_impulse(nlp, post.impulse, mu, robot, units.speed)
-        nlp.constrain(
-            "theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * units.rate, scale=units.rate
-        )
-        nlp.constrain(
-            "theta+ continues the pitch", th_p - (q_td[2] + ca.dot(c_b, alpha_0)), 0.0, 0.0
-        )
-        if self.kernel_form:
-            nlp.tie("alpha_1", alpha_1, second_points(alpha_0, span, M, post))
-        else:
-            alpha_1 = second_points(alpha_0, span, M, post)
-            alpha = ca.horzcat(alpha_0, alpha_1, A)
+        alpha_0 = ca.DM(zd.swap_joints()) @ Af[:, -1]
+        # alpha_1 lifted: the kernels' inputs linear in the variables (alpha_0 and alpha_1 do
+        # not enter the lift-off state at s = 1)
+        alpha_1 = nlp.variable("alpha_1", 4, 1)
+        alpha = ca.horzcat(alpha_0, alpha_1, A)
+        ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
+        lift_off = ends[1][1]
+        flight = self._flight_rows(nlp, limits, lift_off, thd_m, A[:, -1], Af, T_f, sigma_f, c_P)
+        post, L_plus = self._touchdown_rows(nlp, limits, flight, alpha_0, th_p, mu)
+        nlp.tie("alpha_1", alpha_1, second_points(alpha_0, th_m - th_p, M, post))
         constrain_relabelled(nlp, robot, alpha_0, limits)
         constrain_knees(nlp, robot, alpha_1, limits)
-        L_minus = thd_m / lo["kappa1"]
-        per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
-        nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
-
+        L_minus = thd_m / lift_off["kappa1"]
+        constrain_positive_momentum(nlp, robot, L_plus)
         where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
-        if self.kernel_form:
-            integrals = stance_nodes(
-                nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu,
-                height=self.swing_clearance,
-            )  # fmt: skip
-            stance = stance_node_terms(
-                nlp, zd, Q, integrals, L_plus**2, sigma, ends=ends, mu=mu, lift_off=True,
-                limits=limits,
-            )  # fmt: skip
-        else:
-            integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
-            stance = stance_terms(
-                nlp, zd, Q, integrals, L_plus**2, sigma, **where, c_P=c_P, mu=mu,
-                height=self.swing_clearance, lift_off=True, limits=limits,
-            )  # fmt: skip
-        scale = m * robot.segment_lengths()[0][0] ** 2  # [kg m^2]
+        nodes = stance_nodes(
+            nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu, height=self.swing_clearance
+        )
+        stance = stance_terms(
+            nlp, zd, Q, nodes, L_plus**2, sigma, ends=ends, mu=mu, lift_off=True, limits=limits
+        )
+        scale = robot.mass * robot.segment_lengths()[0][0] ** 2  # [kg m^2]
         nlp.constrain(
             "periodic orbit (L-)^2 = (L+)^2 + 2 int kappa2/kappa1",
-            (L_minus**2 - L_plus**2 - 2 * integrals.integral) / scale**2,
+            (L_minus**2 - L_plus**2 - 2 * nodes.integral) / scale**2,
             0.0,
             0.0,
             scale=units.rate**2,
@@ -222,38 +157,71 @@ class RunningProblem(GaitProblem):
         # 3 of 23 random starts of the default sweep drove it through zero, the cot to -8,
         # and failed; with the bound 1 of 55 fails and the sweep's running iterations fell
         # by 13 %, the default guess at 2 m/s from 139 to 79.)
+        foot1_td = flight["terms"].foot1_touchdown
         step_length = nlp.lift("step_length", foot1_td[0], units.length, MIN_STEP * units.length)
         step_time = stance.duration + T_f
         distance = step_length - speed * step_time
         nlp.constrain("average speed", distance, 0.0, 0.0, scale=units.length)
-        nlp.objective = (stance.work + flight.work) / (weight * step_length)
-        if limited:
-            nlp.build()
-            return nlp
-        self.limit_margin = limits.function(nlp)
-        self.outputs = nlp.function(
-            "running_outputs",
-            {
-                "alpha": alpha,
-                "theta_plus": th_p,
-                "theta_minus": th_m,
-                "theta_dot_minus": thd_m,
-                "alpha_flight": alpha_f,
-                "flight_duration": T_f,
-                "L_plus": L_plus,
-                "L_minus": L_minus,
-                "L_com": L_com,
-                "delta": L_plus / L_minus,
-                "stance_energy_rate": stance.energy_rate,
-                "flight_energy_rate": flight.energy_rate,
-                "cot": nlp.objective,
-                "step_length": step_length,
-                "step_time": step_time,
-            },
+        weight = robot.mass * robot.gravity_acceleration
+        nlp.objective = (stance.work + flight["terms"].work) / (weight * step_length)
+        return {
+            "alpha": alpha,
+            "theta_plus": th_p,
+            "theta_minus": th_m,
+            "theta_dot_minus": thd_m,
+            "alpha_flight": flight["alpha_flight"],
+            "flight_duration": T_f,
+            "L_plus": L_plus,
+            "L_minus": L_minus,
+            "L_com": flight["L_com"],
+            "delta": L_plus / L_minus,
+            "stance_energy_rate": stance.energy_rate,
+            "flight_energy_rate": flight["terms"].energy_rate,
+            "cot": nlp.objective,
+            "step_length": step_length,
+            "step_time": step_time,
+        }
+
+    def _flight_rows(
+        self, nlp: NLP, limits: Limits, lift_off: dict, thd_m, alpha_M, Af, T_f, sigma_f, c_P
+    ) -> dict:
+        """The flight from the lift-off state (``lift_off``: the stance's end kernel's terms
+        at theta-, theta_dot- ``thd_m`` [rad/s]): its first Bézier points continue the stance
+        in position and velocity, alpha_f0 = alpha_M, alpha_f1 = alpha_M + T_f / M_f qb_dot-
+        (lifted, as L_com: the flight kernels' inputs linear in the variables)."""
+        robot, fn, Mf = self.robot, self.functions, self.flight_degree
+        q_lo, v_lo = lift_off["q"], lift_off["v_dir"] * thd_m
+        com_lo = named(fn.kinematics, q_lo)["com"]
+        vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
+        alpha_f1 = alpha_M + T_f / Mf * v_lo[3:]
+        L_com = nlp.lift("L_com", L_com, scale=characteristic_momentum(robot))
+        alpha_f1 = nlp.lift("alpha_flight_1", alpha_f1)
+        alpha_f = ca.horzcat(alpha_M, alpha_f1, Af)
+        constrain_knees(nlp, robot, alpha_f[:, 1], limits)
+        where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
+                 "vcom_lo": vcom_lo, "L_com": L_com, "c_P": c_P, "limits": limits}  # fmt: skip
+        terms = flight_terms(nlp, self.fz, self.flight_kernel, self.flight_quadrature, sigma_f,
+                             **where)  # fmt: skip
+        return {"terms": terms, "alpha_flight": alpha_f, "L_com": L_com}
+
+    def _touchdown_rows(self, nlp: NLP, limits: Limits, flight: dict, alpha_0, th_p, mu):
+        """The touchdown of foot 1 after the flight (its kernel's inputs lifted: pitch and
+        v-), the impulse's rows, theta_dot+ > 0 and theta+ = pitch_td + c_b . alpha_0 (the
+        pitch continuous through the impact). Returns the impact and L+ [kg m^2/s]."""
+        robot, units = self.robot, self.units
+        terms = flight["terms"]
+        q_td = terms.q_touchdown
+        # q_td[3:]: the flight's last Bézier points, variables
+        impact, _ = touchdown(nlp, self.touchdown_kernel, q_td, terms.v_touchdown, q_td[3:],
+                              units)  # fmt: skip
+        post, L_plus = impact_of(impact), impact["momentum"]
+        constrain_impulse(nlp, post.impulse, mu, robot, units.speed)
+        nlp.constrain(
+            "theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * units.rate, scale=units.rate
         )
-        nlp.build()
-        self.nlp = nlp
-        return nlp
+        pitch_continues = th_p - (q_td[2] + ca.dot(ca.DM(self.zd.c_b), alpha_0))
+        nlp.constrain("theta+ continues the pitch", pitch_continues, 0.0, 0.0)
+        return post, L_plus
 
     # ---- initial points -------------------------------------------------------------
     def _with_slack(self, values: dict, speed: float) -> np.ndarray:
@@ -290,7 +258,7 @@ class RunningProblem(GaitProblem):
         leg = thigh + shank
         flight = 0.05 * self.units.time if flight is None else flight
         phi = 0.2 + 0.03 * (speed / self.units.speed - 2.0)  # [rad] half the stance sweep
-        s = np.linspace(0, 1, 60)
+        s = np.linspace(0, 1, FIT_SAMPLES)
 
         def joints(angle0, knee0, angle1, knee1):
             out = np.zeros((4, np.size(angle0)))
@@ -312,13 +280,16 @@ class RunningProblem(GaitProblem):
         touchdown = joints(
             np.array([phi + 0.05]), np.array([knee_back]), np.array([-phi]), np.array([knee_stance])
         )[:, 0]
-        alpha_f2 = lift_off + 2.0 / 3.0 * (touchdown - lift_off)
+        # the flight's free points on the line from lift-off to touchdown (alpha_f1 follows
+        # from the lift-off velocity)
+        Mf = self.flight_degree
+        line = [lift_off + j / Mf * (touchdown - lift_off) for j in range(2, Mf)]
         values = {
             "alpha": alpha[:, 2:],
             "theta_plus": self.theta_standing - phi,
             "theta_minus": self.theta_standing + phi,
             "theta_dot_minus": rate * speed / leg,
-            "alpha_flight": np.column_stack([alpha_f2, touchdown]),
+            "alpha_flight": np.column_stack([*line, touchdown]),
             "flight_duration": flight,
         }
         return self._with_slack(values, speed)
@@ -336,14 +307,8 @@ class RunningProblem(GaitProblem):
 
     def guess_from(self, parameters: dict, speed: float) -> np.ndarray:
         """The variables of a previous running solution (continuation)."""
-        alpha = np.asarray(parameters["alpha"], dtype=float)
-        if alpha.shape != (4, self.degree + 1):
-            s = np.linspace(0, 1, 60)
-            alpha = fit_bezier(bezier(alpha, s)[0], s, self.degree)
-        alpha_f = np.asarray(parameters["alpha_flight"], dtype=float)
-        if alpha_f.shape != (4, self.flight_degree + 1):
-            s = np.linspace(0, 1, 30)
-            alpha_f = fit_bezier(bezier(alpha_f, s)[0], s, self.flight_degree)
+        alpha = refit(parameters["alpha"], self.degree)
+        alpha_f = refit(parameters["alpha_flight"], self.flight_degree, FLIGHT_FIT_SAMPLES)
         values = {
             "alpha": alpha[:, 2:],
             "theta_plus": float(parameters["theta_plus"]),

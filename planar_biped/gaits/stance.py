@@ -1,14 +1,19 @@
-"""The stance phase, shared by walking and running: its NLP side and its sampling side.
+"""The stance phase, shared by walking and running: its NLP rows and its sampling.
 
-NLP side (:func:`stance_integrals`, :func:`stance_terms`): quadrature of eq. (5), step time,
-cost and constraints. Given the Bézier points, theta+ and theta- and the squared
-angular momentum after touchdown L+^2, the zero dynamics give at the Gauss nodes
+Stance: leg 0's foot pinned at the origin, the joints on the Bézier virtual constraints
+qb = h_d(s), s = (theta - theta+) / (theta- - theta+) (theta = pitch + c_b . qb [rad], the
+phase variable), L the angular momentum about the stance foot [kg m^2/s].
+
+NLP rows (:func:`stance_nodes`, :func:`stance_terms`): each Gauss node is one call of the
+compiled :func:`stance_kernel`, with L^2 at the nodes lifted to variables tied to eq. (5)
+(corrected, DESIGN.md):
 
     L(theta_k)^2 = L+^2 + 2 (theta- - theta+) sum_j Q[k, j] (kappa2 / kappa1)_j,
     theta_dot_k = kappa1_k L_k,     t_stance = (theta- - theta+) sum_k w_k / theta_dot_k,
 
-and the electric energy per unit theta, c_P u^2 / theta_dot + u . dq_b/dtheta, bounded
-below by slack variables sigma (so max(., 0) of eq. 6 is exact at the optimum).
+and the electric energy per unit theta (eq. 6), c_P u^2 / theta_dot + u . dq_b/dtheta
+[J/rad], bounded below by slack variables sigma (so max(., 0) of eq. 6 is exact at the
+optimum). The ends (s = 0, 1) are calls of :func:`end_kernel`.
 
 Sampling side (:func:`stance_in_time`, :func:`stance_samples`, :func:`stance_checks`): the zero
 dynamics theta_dot = kappa1 L, L_dot = kappa2 (eq. 4) followed in time from the post-impact
@@ -25,7 +30,8 @@ import casadi as ca
 import numpy as np
 
 from planar_biped.defaults import MIN_THETA_DOT
-from planar_biped.errors import OptimizationFailed, RobotModelError
+from planar_biped.errors import OptimizationFailed
+from planar_biped.gaits.limits import Limits, constrain_efforts, limit_checks
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
@@ -52,140 +58,15 @@ def clearance(s, height: float):
     return height * 16 * s**2 * (1 - s) ** 2
 
 
-LIMIT_TOLERANCE = 1e-6  # [rad], [effort]: dense check of the URDF's position and effort limits
-
-
-def knee_bounds(robot: Robot, columns: int) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of Bézier points (4 x columns) [rad]: the design box about the standing pose
-    (``robot.standing``: hips within +-1.6, knees not hyperextended, sign * q in [0, 2.5])
-    within the URDF's joint position limits.
-
-    By the convex-hull property of Bézier curves, control points within the bounds keep the
-    joint within them over the whole phase.
-
-    Raises:
-        RobotModelError: a joint's URDF limits leave no room in the design box.
-    """
-    lower = np.full(4, -1.6)
-    upper = np.full(4, 1.6)
-    for leg in robot.legs:
-        row = leg.knee_index - 3
-        if leg.knee_sign > 0:
-            lower[row], upper[row] = 0.0, 2.5
-        else:
-            lower[row], upper[row] = -2.5, 0.0
-    lower, upper = lower + robot.standing[3:], upper + robot.standing[3:]  # about standing
-    lower = np.maximum(lower, robot.position_limits[:, 0])
-    upper = np.minimum(upper, robot.position_limits[:, 1])
-    for k in np.flatnonzero(lower > upper):
-        raise RobotModelError(
-            f"{robot.urdf_path.name}: the limits of joint {robot.joint_names[k]!r} "
-            f"{robot.position_limits[k].tolist()} rad leave it no motion in the gait design "
-            "range (hips within +-1.6 rad, knees flexed: sign * q in [0, 2.5] rad)"
-        )
-    return np.tile(lower[:, None], (1, columns)), np.tile(upper[:, None], (1, columns))
-
-
-class LimitRows:
-    """The URDF-limit constraints of a gait NLP kept aside instead of constrained.
-
-    The gait NLPs are solved with the limits first set aside (the NLP of a robot whose limits
-    never bind is then exactly the unlimited one) and again with them as constraints when the
-    relaxed optimum breaks one (:meth:`GaitProblem.solve`): a relaxed optimum that keeps the
-    limits is an optimum of the limited problem too. ``constrain`` has NLP's signature.
-    """
-
-    effort_share = 1.0  # the effort limits at full value
-
-    def __init__(self) -> None:
-        self._rows: list[ca.SX] = []
-
-    def constrain(self, _name: str, expr: ca.SX, lower=0.0, upper=np.inf) -> None:
-        """Record lower <= expr <= upper as the margins expr - lower and upper - expr."""
-        expr = ca.vec(expr)
-        if np.isfinite(lower):
-            self._rows.append(expr - lower)
-        if np.isfinite(upper):
-            self._rows.append(upper - expr)
-
-    def function(self, nlp: NLP) -> ca.Function:
-        """(x, p) -> the smallest margin of every limit row (negative: a limit is broken)."""
-        rows = ca.vertcat(*self._rows) if self._rows else ca.SX(1, 1) + np.inf
-        return nlp.function("limit_margin", {"margin": ca.mmin(rows)})
-
-
-class ImposedLimits:
-    """The URDF-limit constraints imposed in ``nlp``; the effort limits at the quadrature
-    nodes scaled by the parameter ``effort_share`` (<= 1: tightened so that the torque between
-    the nodes stays within the limit too, :meth:`GaitProblem.optimize`)."""
-
-    def __init__(self, nlp: NLP) -> None:
-        self.nlp = nlp
-        self.effort_share = nlp.parameter("effort_share")
-
-    def constrain(self, name: str, expr: ca.SX, lower=0.0, upper=np.inf) -> None:
-        self.nlp.constrain(name, expr, lower, upper)
-
-
-def constrain_efforts(limits: ImposedLimits | LimitRows, robot: Robot, u: ca.SX) -> None:
-    """|u_i| <= effort_share x effort limit of joint i (4,) [N m], for the joints the URDF
-    limits."""
-    for k in np.flatnonzero(np.isfinite(robot.effort_limits)):
-        effort = float(robot.effort_limits[k]) * limits.effort_share
-        limits.constrain(f"effort limit of {robot.joint_names[k]}", u[k] / effort, -1.0, 1.0)
-
-
-def limit_checks(robot: Robot, q: np.ndarray, u: np.ndarray) -> list[str]:
-    """The dense check of the URDF's joint position [rad] and effort [N m] limits on samples
-    q (n, 7) and u (n, 4)."""
-    reasons = []
-    joints = q[:, 3:]
-    for k, name in enumerate(robot.joint_names):
-        lower, upper = robot.position_limits[k]
-        beyond = max(lower - joints[:, k].min(), joints[:, k].max() - upper)
-        if beyond > LIMIT_TOLERANCE:
-            reasons.append(
-                f"dense check: joint {name} beyond its position limit by {beyond:.3g} rad"
-            )
-        effort = robot.effort_limits[k]
-        worst = float(np.abs(u[:, k]).max()) if len(u) else 0.0
-        if worst > effort * (1 + LIMIT_TOLERANCE):
-            reasons.append(
-                f"dense check: joint {name} needs {worst:.4g} N m, beyond its effort limit "
-                f"{effort:g} N m"
-            )
-    return reasons
-
-
-@dataclass
-class StanceIntegrals:
-    """The configuration-only part of the stance zero dynamics at the Gauss nodes."""
-
-    units: list[dict]  # the outputs of StanceZeroDynamics.unit at each node, by name
-    kappa1: ca.SX
-    ratio: ca.SX  # kappa2 / kappa1 at the nodes
-    integral: ca.SX  # int kappa2 / kappa1 dtheta over the stance (eq. 5, corrected)
-    span: ca.SX
-
-
 @dataclass
 class StanceTerms:
+    """What the rest of a gait NLP needs from a stance phase."""
+
     theta_dot: ca.SX  # (N,) at the nodes
     duration: ca.SX  # [s]
     work: ca.SX  # [J] electric energy (through the slacks)
     mech_rate: ca.SX  # 4 x N, mechanical power / theta_dot [J/rad]
     energy_rate: ca.SX  # 4 x N, electric power / theta_dot [J/rad]
-
-
-def stance_integrals(
-    zd: StanceZeroDynamics, Q: Quadrature, alpha: ca.SX, th_p: ca.SX, th_m: ca.SX
-) -> StanceIntegrals:
-    span = th_m - th_p
-    units = [named(zd.unit, float(s), alpha, th_p, th_m) for s in Q.nodes]
-    k1 = ca.vertcat(*[o["kappa1"] for o in units])
-    ratio = ca.vertcat(*[o["kappa2"] for o in units]) / k1
-    integral = span * ca.dot(ca.DM(Q.weights), ratio)
-    return StanceIntegrals(units, k1, ratio, integral, span)
 
 
 def _stance_ends(nlp, robot, ends, mu, lift_off, limits) -> None:
@@ -205,72 +86,7 @@ def _stance_ends(nlp, robot, ends, mu, lift_off, limits) -> None:
             nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / weight)
 
 
-def stance_terms(
-    nlp: NLP,
-    zd: StanceZeroDynamics,
-    Q: Quadrature,
-    integrals: StanceIntegrals,
-    L2_plus: ca.SX,
-    sigma: ca.SX,
-    *,
-    alpha: ca.SX,
-    th_p: ca.SX,
-    th_m: ca.SX,
-    c_P: ca.SX,
-    mu: ca.SX,
-    height: float,
-    lift_off: bool,
-    limits: ImposedLimits | LimitRows | None = None,
-) -> StanceTerms:
-    """Adds the stance constraints to ``nlp`` and returns time, cost and rates.
-
-    Constraints: F_z >= 0 and |F_x| <= mu F_z at the nodes and both ends (with ``lift_off``,
-    F = 0 at theta-: running), the swing foot above :func:`clearance` of ``height`` [m],
-    the URDF's effort limits at the nodes and both ends (into ``limits``: the NLP or a
-    :class:`LimitRows`; None: not imposed, only checked densely), theta_dot > 0,
-    kappa1 > 0, sigma >= energy rate.
-    """
-    robot = zd.robot
-    weight = robot.mass * robot.gravity_acceleration
-    units_of = Scales.of(robot)  # every row in the robot's units (model.scales)
-    span, k1, units = integrals.span, integrals.kappa1, integrals.units
-    L2 = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ integrals.ratio)
-    th_dot = k1 * ca.sqrt(ca.fmax(L2, 1e-9 * units_of.momentum**2))
-
-    def force_constraints(F: ca.SX) -> None:
-        nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] - F[0]) / weight)
-        nlp.constrain("friction mu F_z - |F_x| >= 0", (mu * F[1] + F[0]) / weight)
-
-    energy_rate, mech_rate = [], []
-    for k, o in enumerate(units):
-        u = o["u_g"] + th_dot[k] ** 2 * o["u_v"]
-        F = o["F_g"] + th_dot[k] ** 2 * o["F_v"]
-        mech = u * o["v_dir"][3:]  # [J/rad]: v_dir[3:] = d q_b / d theta
-        energy_rate.append(c_P * u**2 / th_dot[k] + mech)
-        mech_rate.append(mech)
-        s = Q.nodes[k]
-        nlp.constrain("ground force F_z >= 0", F[1] / weight)
-        force_constraints(F)
-        above = o["swing_foot"][1] - clearance(s, height)
-        nlp.constrain("swing foot above ground", above, scale=units_of.length)
-        if limits is not None:
-            constrain_efforts(limits, robot, u)
-    L2_minus = L2_plus + 2 * integrals.integral
-    ends = [
-        (s, named(zd.unit, s, alpha, th_p, th_m), L2) for s, L2 in ((0.0, L2_plus), (1.0, L2_minus))
-    ]
-    _stance_ends(nlp, robot, ends, mu, lift_off, limits)
-    energy_rate = ca.horzcat(*energy_rate)
-    nlp.constrain("slack >= electric power", sigma - energy_rate, scale=units_of.energy)
-    min_rate = MIN_THETA_DOT * units_of.rate
-    nlp.constrain("theta_dot > 0", th_dot**2 - min_rate**2, scale=units_of.rate**2)
-    nlp.constrain("kappa1 > 0", 1 / k1, scale=units_of.inertia)
-    duration = span * ca.dot(ca.DM(Q.weights), 1 / th_dot)
-    work = span * ca.sum1(sigma) @ ca.DM(Q.weights)
-    return StanceTerms(th_dot, duration, work, ca.horzcat(*mech_rate), energy_rate)
-
-
-# ---- NLP side, kernel form (gaits.kernel_form) -----------------------------------------
+# ---- NLP side: the kernels (nlp.kernel_form) ------------------------------------------
 KERNEL_ROWS = [
     "ground force F_z >= 0",
     "friction mu F_z - |F_x| >= 0",
@@ -286,7 +102,7 @@ RATIO, INVERSE_RATE, RATE, TORQUE, ENERGY, MECH = 0, 1, 2, slice(3, 7), slice(7,
 
 
 def stance_kernel(zd: StanceZeroDynamics) -> NodeKernel:
-    """The stance phase at one quadrature node as a kernel K(u, p) (gaits.kernel_form).
+    """The stance phase at one quadrature node as a kernel K(u, p) (nlp.kernel_form).
 
     u = (theta, span, qb (4), dqb/ds (4), d2qb/ds2 (4), L^2, sigma (4)) [rad, kg^2 m^4/s^2,
     J/rad], p = (c_P, mu, clearance there [m]). Rows, in the robot's units: F_z >= 0,
@@ -361,7 +177,7 @@ def stance_end(
 
 @dataclass
 class StanceNodes:
-    """The stance nodes of the kernel form: per-node kernel terms and the lifted L^2."""
+    """The stance's quadrature nodes: per-node kernel terms and the lifted L^2."""
 
     terms: list[ca.SX]  # each node's term placeholders
     L2: ca.SX  # (N,) L^2 at the nodes [kg^2 m^4/s^2], variables
@@ -388,7 +204,7 @@ def stance_nodes(
 ) -> StanceNodes:
     """One kernel call per quadrature node (``alpha``, ``th_p``, ``th_m`` linear in the
     variables: the second Bézier points lifted), with L^2 at the nodes as variables tied to
-    the zero dynamics by :func:`stance_node_terms` (named ``prefix`` + L2_nodes: a prefix per
+    the zero dynamics by :func:`stance_terms` (named ``prefix`` + L2_nodes: a prefix per
     stance where an NLP has several)."""
     N = Q.size
     name = f"{prefix}L2_nodes"
@@ -404,7 +220,7 @@ def stance_nodes(
     return StanceNodes(terms, L2, name, ratio, integral, span)
 
 
-def stance_node_terms(
+def stance_terms(
     nlp: NLP,
     zd: StanceZeroDynamics,
     Q: Quadrature,
@@ -415,11 +231,14 @@ def stance_node_terms(
     ends: list[tuple[float, dict]],
     mu: ca.SX,
     lift_off: bool,
-    limits: ImposedLimits | LimitRows | None = None,
+    limits: Limits | None = None,
 ) -> StanceTerms:
-    """:func:`stance_terms` of the kernel form: L^2 at the nodes tied to eq. (5), the ends'
-    force and effort constraints (``ends``: (0, :func:`stance_end` there), (1, ...)), and the
-    nodes' effort limits on the kernel's torques."""
+    """The stance's rows besides the nodes' own: L^2 at the nodes tied to eq. (5) (L+^2
+    ``L2_plus`` [kg^2 m^4/s^2]), the ends' ground force and effort constraints (``ends``:
+    (0, :func:`stance_end` there), (1, ...); with ``lift_off``, F = 0 at theta-: running),
+    and the nodes' effort limits on the kernel's torques (into ``limits``: the NLP or a
+    :class:`~planar_biped.gaits.limits.LimitRows`; None: not imposed, only checked densely).
+    Returns the stance's time [s], work [J] and rates."""
     robot = zd.robot
     span = nodes.span
     target = L2_plus + 2 * span * (ca.DM(Q.cumulative) @ nodes.ratio)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import Gait
 from planar_biped.model.robot import Robot
@@ -42,6 +44,17 @@ def check_pair(source: Gait, target: Gait) -> str:
         if not gait.converged:
             raise BadInput(f"the {gait.gait} gait at {gait.speed} m/s is not converged")
     return "walk_to_run" if kinds[0] == "walking" else "run_to_walk"
+
+
+def bezier_degrees(source: Gait, target: Gait) -> dict[str, int]:
+    """The transition steps' stance and flight Bézier degrees: those of the orbit whose kind
+    the steps are (walk -> run: the running gait's; run -> walk: the walking gait's), the
+    flight degree the running gait's."""
+    walking, running = (source, target) if source.gait == "walking" else (target, source)
+    steps = running if source.gait == "walking" else walking
+    stance = np.asarray(steps.parameters["alpha"]).shape[1] - 1
+    flight = np.asarray(running.parameters["alpha_flight"]).shape[1] - 1
+    return {"degree": int(stance), "flight_degree": int(flight)}
 
 
 def optimize_transition(
@@ -79,12 +92,14 @@ def optimize_transition(
         raise BadInput(f"steps must be 1 or 2, got {steps!r}")
     direction = check_pair(source, target)
     robot = robot or robot_of(source)
+    degrees = bezier_degrees(source, target)
     key = (str(robot.urdf_path), robot.urdf_sha256, tuple(robot.joint_names), direction, steps)
+    key = (*key, *degrees.values())
 
     def problem_of(nodes: int) -> TransitionProblem:
         if (*key, nodes) not in _PROBLEMS:
             _PROBLEMS[(*key, nodes)] = Problem(
-                robot, direction, steps, nodes=nodes, functions=RobotFunctions(robot)
+                robot, direction, steps, nodes=nodes, functions=RobotFunctions(robot), **degrees
             )
         return _PROBLEMS[(*key, nodes)]
 

@@ -1,8 +1,9 @@
 """The walk-run transition NLP: one or two steps between two orbits (issue 17).
 
 Walk -> run (``walk_to_run``): each transition step is a running step of the same HZD
-machinery as :mod:`planar_biped.running` (a stance of degree-6 Bézier virtual constraints
-ending at lift-off, F = 0, then a degree-3 flight and a touchdown impact). The first stance
+machinery as :mod:`planar_biped.gaits.running` (a stance of Bézier virtual constraints of the
+stance degree, the paper's 6, ending at lift-off, F = 0, then a flight of the flight degree,
+the paper's 3, and a touchdown impact). The first stance
 starts at the walking orbit's post-impact state: its configuration fixes alpha_0 and theta+,
 its velocity direction fixes alpha_1 by HZD invariance (Westervelt et al. 2007, Thm. 6.2),
 
@@ -11,7 +12,8 @@ its velocity direction fixes alpha_1 by HZD invariance (Westervelt et al. 2007, 
 and L+ is the walking orbit's delta L-. Between transition steps the touchdown impact and the
 leg relabelling give the next stance's alpha_0, theta+, alpha_1 and L+ as in running. The last
 flight ends in the running orbit's touchdown state: alpha_f3 and alpha_f2 are fixed by the
-running orbit's touchdown joints and joint rates (alpha_f2 = alpha_f3 - T_f / 3 dq_b/dt), and
+running orbit's touchdown joints and joint rates (alpha_f,Mf-1 = alpha_f,Mf - T_f / Mf dq_b/dt;
+at flight degree 2 that point is also the lift-off's alpha_f1: an equality), and
 the pitch, the base velocity and the pitch rate are equality constraints, so after the impact
 the next stance is exactly on the running orbit (x, the distance travelled, is free).
 
@@ -27,18 +29,15 @@ swing clearance, impulse and its friction, lift-off, knees, theta_dot > 0). The 
 electric energy of all transition steps (eq. 6 integrand, exact through slacks) divided by
 m g times the distance they cover, comparable with the periodic gaits' cot.
 
-Like the gaits' NLPs it has two forms (``PLANAR_BIPED_NLP``): by default each stance's nodes
-and ends and each flight's nodes are the periodic gaits' compiled kernels
-(:mod:`planar_biped.nlp.kernel_form`; their inputs linear in the variables, so a stance's
-start, its second Bézier points and the points fixed by the target orbit are lifted), and an
-impact between two steps is running's touchdown kernel (pitch and velocity lifted);
-``condensed`` is one SX graph differentiated whole. The walk -> run step at 1.8 m/s takes 4 s
-instead of 13 s, most of it no longer building the exact Hessian.
+As in the gaits' NLPs, each stance's nodes and ends and each flight's nodes are the periodic
+gaits' compiled kernels (:mod:`planar_biped.nlp.kernel_form`; their inputs linear in the
+variables, so a stance's start, its second Bézier points and the points fixed by the target
+orbit are lifted), and an impact between two steps is running's touchdown kernel (pitch and
+velocity lifted). The boundary states are :class:`~planar_biped.gaits.transition_boundary.
+Boundary`.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -48,34 +47,35 @@ from planar_biped.defaults import (
     DEFAULT_NODES,
     FLIGHT_DEGREE,
     FLIGHT_NODES,
+    LONGEST_FLIGHT,
+    MIN_DEGREE,
     MIN_FLIGHT,
+    MIN_FLIGHT_DEGREE,
     MIN_LIFTOFF_SPEED,
     MIN_STEP,
     MIN_THETA_DOT_PLUS,
+    STANCE_SWEEP,
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.flight import flight_kernel, flight_node_terms, flight_terms
-from planar_biped.gaits.problem import (
-    check_form,
-    constrain_impulse,
-    constrain_knees,
-    impact_of,
-    nlp_form,
-    post_impact,
-    touchdown,
-    touchdown_kernel,
-)
+from planar_biped.gaits.flight import flight_kernel, flight_terms
+from planar_biped.gaits.limits import constrain_knees, knee_bounds
+from planar_biped.gaits.problem import FLIGHT_FIT_SAMPLES, refit
 from planar_biped.gaits.stance import (
     end_kernel,
-    knee_bounds,
     stance_end,
-    stance_integrals,
     stance_kernel,
-    stance_node_terms,
     stance_nodes,
     stance_terms,
 )
+from planar_biped.gaits.touchdown import (
+    constrain_impulse,
+    constrain_positive_momentum,
+    impact_of,
+    touchdown,
+    touchdown_kernel,
+)
+from planar_biped.gaits.transition_boundary import Boundary
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics, StanceZeroDynamics
 from planar_biped.model.functions import RobotFunctions, named
@@ -92,81 +92,7 @@ NODES = 48
 COARSE_NODES = DEFAULT_NODES  # the periodic gaits' quadrature: a failed solve's second try
 MIN_SPAN = 0.05  # [rad] shortest stance sweep theta- - theta+ of a transition step
 STEP_KIND = {"walk_to_run": "running", "run_to_walk": "walking"}
-
-
-@dataclass(frozen=True)
-class Boundary:
-    """Where a transition starts (``start_*``) and ends (``end_*``), read from the two orbits.
-
-    Start (post-impact state of the source orbit, stance leg 0, foot at the origin):
-    ``alpha_0`` (4) joints [rad], ``theta_plus`` [rad], ``direction`` (4) dq_b/dtheta and
-    ``L_plus`` [kg m^2/s] about the stance foot. End, walking target: its pre-impact joints
-    ``alpha_end`` (4), ``theta_minus``, end direction dq_b/dtheta (4) and ``L_minus``;
-    running target: its touchdown joints ``alpha_end`` (4), joint rates dq_b/dt (4) [rad/s]
-    as ``direction``, pitch [rad] as ``theta_minus`` and (x_dot, z_dot, pitch_dot) as
-    ``base_velocity`` [m/s, rad/s]; ``L_minus`` is unused (0).
-    """
-
-    alpha_0: np.ndarray
-    theta_plus: float
-    direction_0: np.ndarray
-    L_plus: float
-    alpha_end: np.ndarray
-    theta_minus: float
-    direction_end: np.ndarray
-    L_minus: float
-    base_velocity: np.ndarray
-
-    @classmethod
-    def between(cls, source: Gait, target: Gait) -> Boundary:
-        s, t = source.parameters, target.parameters
-        alpha = np.asarray(s["alpha"], dtype=float)
-        M = alpha.shape[1] - 1
-        span = float(s["theta_minus"]) - float(s["theta_plus"])
-        L_plus = float(s["L_plus"]) if source.gait == "running" else s["delta"] * s["L_minus"]
-        start = {
-            "alpha_0": alpha[:, 0],
-            "theta_plus": float(s["theta_plus"]),
-            "direction_0": M * (alpha[:, 1] - alpha[:, 0]) / span,
-            "L_plus": float(L_plus),
-        }
-        if target.gait == "walking":
-            a = np.asarray(t["alpha"], dtype=float)
-            M_t = a.shape[1] - 1
-            span_t = float(t["theta_minus"]) - float(t["theta_plus"])
-            end = {
-                "alpha_end": a[:, -1],
-                "theta_minus": float(t["theta_minus"]),
-                "direction_end": M_t * (a[:, -1] - a[:, -2]) / span_t,
-                "L_minus": float(t["L_minus"]),
-                "base_velocity": np.zeros(3),
-            }
-        else:
-            a = np.asarray(t["alpha_flight"], dtype=float)
-            M_f, T_f = a.shape[1] - 1, float(t["flight_duration"])
-            q_td, v_td = target.trajectory.q[-1], target.trajectory.v[-1]
-            end = {
-                "alpha_end": a[:, -1],
-                "theta_minus": float(q_td[2]),
-                "direction_end": M_f * (a[:, -1] - a[:, -2]) / T_f,
-                "L_minus": 0.0,
-                "base_velocity": np.asarray(v_td[:3], dtype=float),
-            }
-        return cls(**start, **end)
-
-    def values(self) -> dict[str, float]:
-        """The NLP parameters named as in :class:`TransitionProblem`."""
-        out = {"theta_plus": self.theta_plus, "L_plus": self.L_plus}
-        out.update(theta_minus=self.theta_minus, L_minus=self.L_minus)
-        for name in ("alpha_0", "direction_0", "alpha_end", "direction_end", "base_velocity"):
-            for i, x in enumerate(np.ravel(getattr(self, name))):
-                out[f"{name}[{i}]"] = float(x)
-        return out
-
-
-def _kept(name: str, value: ca.SX, scale: float = 1.0) -> ca.SX:
-    """``value`` itself (the condensed form lifts nothing)."""
-    return value
+MIN_L2_MINUS = 1e-4  # [1/s^2] (L-)^2 / (m l_thigh^2)^2 at least this at a stance's end
 
 
 def _vector(nlp: NLP, name: str, size: int) -> ca.SX:
@@ -187,11 +113,15 @@ class TransitionProblem:
         flight_degree: int = FLIGHT_DEGREE,
         flight_nodes: int = FLIGHT_NODES,
         functions: RobotFunctions | None = None,
-        form: str | None = None,
     ) -> None:
         if direction not in DIRECTIONS or steps not in (1, 2):
             raise ValueError(
                 f"direction in {DIRECTIONS} and steps 1 or 2, got {direction}, {steps}"
+            )
+        if degree < MIN_DEGREE or flight_degree < MIN_FLIGHT_DEGREE:
+            raise ValueError(
+                f"stance degree at least {MIN_DEGREE} and flight degree at least "
+                f"{MIN_FLIGHT_DEGREE}, got {degree}, {flight_degree}"
             )
         self.robot, self.direction, self.steps = robot, direction, steps
         self.kind = STEP_KIND[direction]
@@ -202,64 +132,51 @@ class TransitionProblem:
         self.quadrature = gauss_legendre(nodes)
         self.flight_quadrature = gauss_legendre(flight_nodes)
         # the stances, flights and impacts between steps as the gaits' compiled kernels
-        # (gaits.kernel_form), or the condensed form
-        self.kernel_form = (check_form(form) if form else nlp_form()) == "kernel"
-        kernels = self.kernel_form
-        self.kernel = stance_kernel(self.zd) if kernels else None
-        self.end_kernel = end_kernel(self.zd) if kernels else None
-        self.flight_kernel = flight_kernel(self.fz) if kernels else None
-        self.touchdown_kernel = touchdown_kernel(self.functions, self.zd) if kernels else None
+        self.kernel = stance_kernel(self.zd)
+        self.end_kernel = end_kernel(self.zd)
+        self.flight_kernel = flight_kernel(self.fz)
+        self.touchdown_kernel = touchdown_kernel(self.functions, self.zd)
         self.swing_clearance = SWING_CLEARANCE
         self.min_flight = MIN_FLIGHT
         self._build()
 
     # ---- the phases ----------------------------------------------------------------------
     def _stance(self, nlp: NLP, k: int, start: tuple, last: bool, par: dict) -> dict:
-        """Stance of step k from start = (alpha_0, theta+, dq_b/dtheta(+), L+^2)."""
+        """Stance of step k from start = (alpha_0, theta+, dq_b/dtheta(+), L+^2): the kernels'
+        inputs linear in the variables, so its start (a parameter or the previous impact's
+        result) and the points it fixes are lifted."""
         robot, zd, M = self.robot, self.zd, self.degree
         alpha_0, th_p, direction, L2_plus = start
-        # kernel form: the kernels' inputs linear in the variables, so the stance's start (a
-        # parameter or the previous impact's result) and the points it fixes are lifted
-        lift = nlp.lift if self.kernel_form else _kept
-        alpha_0, th_p = lift(f"{k}.alpha_0", alpha_0), lift(f"{k}.theta_plus", th_p)
+        alpha_0, th_p = nlp.lift(f"{k}.alpha_0", alpha_0), nlp.lift(f"{k}.theta_plus", th_p)
         if last and self.kind == "walking":  # the walking orbit's pre-impact state
-            th_m = lift(f"{k}.theta_minus", par["theta_minus"])
+            th_m = nlp.lift(f"{k}.theta_minus", par["theta_minus"])
             A = nlp.variable(f"{k}.alpha", 4, M - 3, *knee_bounds(robot, M - 3))
             alpha_prev = par["alpha_end"] - (th_m - th_p) / M * par["direction_end"]
             constrain_knees(nlp, robot, alpha_prev)
-            A = ca.horzcat(A, lift(f"{k}.alpha_end", ca.horzcat(alpha_prev, par["alpha_end"])))
+            fixed = nlp.lift(f"{k}.alpha_end", ca.horzcat(alpha_prev, par["alpha_end"]))
+            A = ca.horzcat(A, fixed)
         else:
             A = nlp.variable(f"{k}.alpha", 4, M - 1, *knee_bounds(robot, M - 1))
-            th_m = nlp.variable(f"{k}.theta_minus", 1, 1, -1.2, 1.2)
+            th_m = nlp.variable(f"{k}.theta_minus", 1, 1, -STANCE_SWEEP, STANCE_SWEEP)
         span = th_m - th_p
         nlp.constrain("theta- > theta+", span, MIN_SPAN)
-        alpha_1 = lift(f"{k}.alpha_1", alpha_0 + span / M * direction)  # HZD invariance
+        alpha_1 = nlp.lift(f"{k}.alpha_1", alpha_0 + span / M * direction)  # HZD invariance
         constrain_knees(nlp, robot, alpha_1)
         alpha = ca.horzcat(alpha_0, alpha_1, A)
         energy = Scales.of(robot).energy
         sigma = nlp.variable(f"{k}.slack", 4, self.quadrature.size, 0.0, np.inf, scale=energy)
         where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
         physics = {"mu": par["mu"], "lift_off": self.kind == "running"}
-        if self.kernel_form:
-            ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
-            nodes = stance_nodes(
-                nlp, zd, self.kernel, self.quadrature, sigma, **where, c_P=par["c_P"],
-                mu=par["mu"], height=self.swing_clearance, prefix=f"{k}.",
-            )  # fmt: skip
-            stance = stance_node_terms(
-                nlp, zd, self.quadrature, nodes, L2_plus, sigma, ends=ends, **physics
-            )
-            integral, end = nodes.integral, ends[1][1]
-        else:
-            integrals = stance_integrals(zd, self.quadrature, alpha, th_p, th_m)
-            stance = stance_terms(
-                nlp, zd, self.quadrature, integrals, L2_plus, sigma, **where, c_P=par["c_P"],
-                height=self.swing_clearance, **physics,
-            )  # fmt: skip
-            integral, end = integrals.integral, named(zd.unit, 1.0, alpha, th_p, th_m)
-        L2_minus = L2_plus + 2 * integral
+        ends = [(s, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, s)) for s in (0.0, 1.0)]
+        nodes = stance_nodes(
+            nlp, zd, self.kernel, self.quadrature, sigma, **where, c_P=par["c_P"],
+            mu=par["mu"], height=self.swing_clearance, prefix=f"{k}.",
+        )  # fmt: skip
+        stance = stance_terms(nlp, zd, self.quadrature, nodes, L2_plus, sigma, ends=ends, **physics)
+        end = ends[1][1]
+        L2_minus = L2_plus + 2 * nodes.integral
         scale = (robot.mass * robot.segment_lengths()[0][0] ** 2) ** 2  # [kg m^2]^2
-        nlp.constrain("L- > 0 at the end of stance", L2_minus / scale, 1e-4)
+        nlp.constrain("L- > 0 at the end of stance", L2_minus / scale, MIN_L2_MINUS)
         L_minus = ca.sqrt(ca.fmax(L2_minus, 1e-12))
         theta_dot = end["kappa1"] * L_minus
         if last and self.kind == "walking":
@@ -281,38 +198,47 @@ class TransitionProblem:
             "stance_duration": stance.duration,
         }
 
-    def _flight(self, nlp: NLP, k: int, stance: dict, last: bool, par: dict) -> dict:
-        """Flight of step k from the lift-off state of its ``stance`` (running steps)."""
-        robot, fn, Mf = self.robot, self.functions, self.flight_degree
-        units = Scales.of(robot)
-        q_lo, v_lo = stance["q_end"], stance["v_end"]
-        lift = nlp.lift if self.kernel_form else _kept  # the flight kernels' inputs linear
-        T_f = nlp.variable(
-            f"{k}.flight_duration", 1, 1, MIN_FLIGHT, 0.6 * units.time, scale=units.time
-        )
+    def _flight_points(self, nlp: NLP, k: int, stance: dict, last: bool, par: dict, T_f):
+        """The flight's Bézier points (4 x (Mf + 1)) of step k: the first two continue the
+        stance in position and velocity (alpha_f1 lifted); the last flight's last two are the
+        running orbit's touchdown joints and joint rates (at flight degree 2 its second point
+        is both: an equality)."""
+        robot, Mf = self.robot, self.flight_degree
         if last:  # the running orbit's touchdown joints and joint rates
-            Af = nlp.variable(f"{k}.alpha_flight", 4, Mf - 3, *knee_bounds(robot, Mf - 3))
+            free = max(Mf - 3, 0)
+            Af = nlp.variable(f"{k}.alpha_flight", 4, free, *knee_bounds(robot, free))
             prev = par["alpha_end"] - T_f / Mf * par["direction_end"]
             constrain_knees(nlp, robot, prev)
-            Af = ca.horzcat(Af, lift(f"{k}.alpha_flight_end", ca.horzcat(prev, par["alpha_end"])))
+            fixed = ca.horzcat(prev, par["alpha_end"]) if Mf >= 3 else par["alpha_end"]
+            Af = ca.horzcat(Af, nlp.lift(f"{k}.alpha_flight_end", fixed))
         else:
             Af = nlp.variable(f"{k}.alpha_flight", 4, Mf - 1, *knee_bounds(robot, Mf - 1))
         joints = stance["alpha"][:, -1]  # = q_lo[3:], the stance's last Bézier points
-        alpha_f1 = lift(f"{k}.alpha_flight_1", joints + T_f / Mf * v_lo[3:])
-        alpha_f = ca.horzcat(joints, alpha_f1, Af)
+        v_lo = stance["v_end"]
+        alpha_f1 = nlp.lift(f"{k}.alpha_flight_1", joints + T_f / Mf * v_lo[3:])
+        if last and Mf < 3:
+            nlp.constrain("flight's second point = the running orbit's", alpha_f1 - prev, 0, 0)
+        return ca.horzcat(joints, alpha_f1, Af)
+
+    def _flight(self, nlp: NLP, k: int, stance: dict, last: bool, par: dict) -> dict:
+        """Flight of step k from the lift-off state of its ``stance`` (running steps)."""
+        robot, fn = self.robot, self.functions
+        units = Scales.of(robot)
+        q_lo, v_lo = stance["q_end"], stance["v_end"]
+        T_f = nlp.variable(
+            f"{k}.flight_duration", 1, 1, MIN_FLIGHT, LONGEST_FLIGHT * units.time, scale=units.time
+        )
+        alpha_f = self._flight_points(nlp, k, stance, last, par, T_f)
         constrain_knees(nlp, robot, alpha_f[:, 1])
         com_lo = named(fn.kinematics, q_lo)["com"]
         vcom_lo, L_com = fn.centroidal(q_lo, v_lo)
-        L_com = lift(f"{k}.L_com", L_com, scale=characteristic_momentum(robot))
+        L_com = nlp.lift(f"{k}.L_com", L_com, scale=characteristic_momentum(robot))
         nodes = self.flight_quadrature.size
         sigma = nlp.variable(f"{k}.slack_flight", 4, nodes, 0.0, np.inf, scale=units.energy)
         where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
                  "vcom_lo": vcom_lo, "L_com": L_com, "c_P": par["c_P"]}  # fmt: skip
         Qf = self.flight_quadrature
-        if self.kernel_form:
-            flight = flight_node_terms(nlp, self.fz, self.flight_kernel, Qf, sigma, **where)
-        else:
-            flight = flight_terms(nlp, self.fz, Qf, sigma, **where)
+        flight = flight_terms(nlp, self.fz, self.flight_kernel, Qf, sigma, **where)
         q_td, v_td = flight.q_touchdown, flight.v_touchdown
         if last:
             nlp.constrain(
@@ -336,19 +262,15 @@ class TransitionProblem:
         }
 
     def _impact(self, nlp: NLP, k: int, step: dict, par: dict) -> tuple:
-        """Touchdown of foot 1 at the end of step k and relabelling: the next stance's start
-        (HZD invariance)."""
-        fn, m, c_b = self.functions, self.robot.mass, ca.DM(self.zd.c_b)
+        """Touchdown of foot 1 at the end of step k (running's touchdown kernel) and
+        relabelling: the next stance's start (HZD invariance)."""
+        c_b = ca.DM(self.zd.c_b)
         units = Scales.of(self.robot)  # rows in the robot's units (model.scales)
         q, v = step["q_end"], step["v_end"]
         # the joints at touchdown: the last Bézier points of the flight or of the stance
         joints = step["alpha_flight" if self.kind == "running" else "alpha"][:, -1]
-        if self.kernel_form:  # running's touchdown kernel
-            impact, pitch = touchdown(nlp, self.touchdown_kernel, q, v, joints, units, f"{k}.")
-            post, L_plus = impact_of(impact), impact["momentum"]
-        else:
-            post, pitch = post_impact(fn, self.zd, q, v), q[2]
-            L_plus = fn.momentum(q, post.v_plus, step["swing"])
+        impact, pitch = touchdown(nlp, self.touchdown_kernel, q, v, joints, units, f"{k}.")
+        post, L_plus = impact_of(impact), impact["momentum"]
         constrain_impulse(nlp, post.impulse, par["mu"], self.robot, units.speed)
         if self.kind == "walking":
             nlp.constrain(
@@ -360,16 +282,13 @@ class TransitionProblem:
         rate = units.rate
         nlp.constrain("theta_dot+ > 0", post.theta_dot, MIN_THETA_DOT_PLUS * rate, scale=rate)
         alpha_0 = ca.DM(self.zd.swap_joints()) @ joints
-        per_mass = units.unit(2, 0, -1)  # [m^2/s]: L+ per unit mass
-        nlp.constrain("L+ > 0", L_plus / m, 0.01 * per_mass, scale=per_mass)
+        constrain_positive_momentum(nlp, self.robot, L_plus)
         direction = post.joint_rates / post.theta_dot  # dq_b/dtheta after the impact
         return alpha_0, pitch + ca.dot(c_b, alpha_0), direction, L_plus**2
 
     # ---- the whole problem -----------------------------------------------------------------
     def _build(self) -> None:
-        nlp = NLP()
-        if self.kernel_form:
-            nlp.kernel_loader = load_kernels
+        nlp = NLP(kernel_loader=load_kernels)
         par = {name: nlp.parameter(name) for name in ("c_P", "mu", "theta_plus", "L_plus")}
         par.update(theta_minus=nlp.parameter("theta_minus"), L_minus=nlp.parameter("L_minus"))
         for name, size in (
@@ -402,8 +321,7 @@ class TransitionProblem:
         # the distance lifted: the cot's Hessian then couples the work's variables with it
         # alone, not with every variable the step lengths depend on (in 2 steps a dense
         # block of 100k nonzeros, 7 s to build)
-        lift = nlp.lift if self.kernel_form else _kept
-        travelled = lift("distance", distance, scale=Scales.of(self.robot).length)
+        travelled = nlp.lift("distance", distance, scale=Scales.of(self.robot).length)
         nlp.objective = work / (weight * travelled)
         outputs["cot"] = work / (weight * distance)
         outputs["distance"] = distance
@@ -425,7 +343,7 @@ class TransitionProblem:
     def guess(self, source: Gait, target: Gait, params: dict[str, float]) -> np.ndarray:
         """Every step starts as the running (walk -> run) or walking (run -> walk) orbit."""
         orbit = target.parameters if target.gait == self.kind else source.parameters
-        alpha = np.asarray(orbit["alpha"], dtype=float)
+        alpha = refit(orbit["alpha"], self.degree)
         values = {}
         for k in range(self.steps):
             last = k == self.steps - 1
@@ -435,7 +353,7 @@ class TransitionProblem:
                 values[f"{k}.theta_minus"] = float(orbit["theta_minus"])
             if self.kind == "running":
                 values[f"{k}.flight_duration"] = float(orbit["flight_duration"])
-                alpha_f = np.asarray(orbit["alpha_flight"], dtype=float)
+                alpha_f = refit(orbit["alpha_flight"], self.flight_degree, FLIGHT_FIT_SAMPLES)
                 values[f"{k}.alpha_flight"] = alpha_f[:, 2 : (-2 if last else None)]
         return self.with_slack(values, params)
 

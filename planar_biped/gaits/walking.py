@@ -28,40 +28,36 @@ import numpy as np
 from planar_biped.defaults import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
+    MIN_DELTA_GAP,
     MIN_LIFTOFF_SPEED,
     MIN_STEP,
+    MIN_WALK_SWEEP,
+    STANCE_SWEEP,
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.problem import (
-    IMPACT_TERMS,
-    GaitProblem,
-    constrain_impulse,
-    constrain_knees,
-    constrain_relabelled,
-    impact_kernel,
-    impact_of,
-    post_impact,
-    second_points,
-)
+from planar_biped.gaits.limits import Limits, constrain_knees, constrain_relabelled, knee_bounds
+from planar_biped.gaits.problem import FIT_SAMPLES, GaitProblem, refit
 from planar_biped.gaits.stance import (
     END_TERMS,
-    ImposedLimits,
-    LimitRows,
-    knee_bounds,
     stance_checks,
     stance_end,
     stance_in_time,
-    stance_integrals,
-    stance_node_terms,
     stance_nodes,
     stance_samples,
     stance_terms,
 )
-from planar_biped.hzd.bezier import bezier, fit_bezier
+from planar_biped.gaits.touchdown import (
+    IMPACT_TERMS,
+    constrain_impulse,
+    impact_kernel,
+    impact_of,
+    second_points,
+)
+from planar_biped.hzd.bezier import fit_bezier
 from planar_biped.hzd.orbits import WalkingOrbit
 from planar_biped.metrics import energy_metrics
-from planar_biped.model.functions import RobotFunctions, named
+from planar_biped.model.functions import RobotFunctions
 from planar_biped.model.impact import walking_impact
 from planar_biped.model.robot import Robot
 from planar_biped.nlp.assemble import (
@@ -79,6 +75,7 @@ class WalkingProblem(GaitProblem):
     """The walking NLP for one robot, Bézier degree and quadrature size; solve per speed."""
 
     orbit_type = WalkingOrbit
+    kind = "walking"
 
     def __init__(
         self,
@@ -88,83 +85,38 @@ class WalkingProblem(GaitProblem):
         nodes: int = DEFAULT_NODES,
         clearance: float = SWING_CLEARANCE,
         functions: RobotFunctions | None = None,
-        form: str | None = None,
     ) -> None:
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, form=form)
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
         self.swing_clearance = clearance  # [m]
-        self.impact_kernel = impact_kernel(self.functions, self.zd) if self.kernel_form else None
+        self.impact_kernel = impact_kernel(self.functions, self.zd)
         self._build()
 
-    def _build(self, limited: bool = False) -> NLP:
-        """The NLP; with ``limited`` the URDF's limits are constraints, else set aside (and
-        this problem's ``nlp``, ``outputs`` and ``limit_margin`` are set)."""
-        robot, zd, Q = self.robot, self.zd, self.quadrature
-        fn, M, N = self.functions, self.degree, Q.size
-        m, g = robot.mass, robot.gravity_acceleration
+    def _rows(self, nlp: NLP, limits: Limits, speed, c_P, mu) -> dict[str, ca.SX]:
+        """The step's variables, rows and objective; returns the outputs (the orbit's fields,
+        the cot, the slacks' integrands)."""
+        robot, zd, Q, M = self.robot, self.zd, self.quadrature, self.degree
+        weight = robot.mass * robot.gravity_acceleration
         units = self.units  # rows and variables in the robot's units (model.scales)
-        c_b = ca.DM(zd.c_b)
-        R_b = ca.DM(zd.swap_joints())
-        nlp = self.new_nlp()
-        limits = ImposedLimits(nlp) if limited else LimitRows()
-        speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
         A = nlp.variable("alpha", 4, M - 1, *knee_bounds(robot, M - 1))
         th_0 = self.theta_standing
-        th_m = nlp.variable("theta_minus", 1, 1, th_0 + 0.02, th_0 + 1.2)
-        sigma = nlp.variable("slack", 4, N, 0.0, np.inf, scale=units.energy)
-
-        alpha_M = A[:, -1]
-        alpha_0 = R_b @ alpha_M
-        th_p = th_m - ca.dot(c_b, alpha_M) + ca.dot(c_b, alpha_0)
-        span = th_m - th_p
-        # pre-impact state for a unit theta_dot (alpha_1 does not enter at s = 1)
-        if self.kernel_form:  # alpha_1 lifted: the kernels' inputs linear in the variables
-            alpha_1 = nlp.variable("alpha_1", 4, 1)
-            alpha = ca.horzcat(alpha_0, alpha_1, A)
-            layout = {**END_TERMS, **IMPACT_TERMS}
-            pre = stance_end(nlp, self.impact_kernel, alpha, th_p, th_m, 1.0, layout)
-            ends = [(0.0, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, 0.0)), (1.0, pre)]
-            post, momentum = impact_of(pre), pre["momentum"]  # per unit theta_dot-
-        else:
-            pre = named(zd.node, 1.0, ca.horzcat(alpha_0, alpha_0, A), th_p, th_m, 1.0)
-            post = post_impact(fn, zd, pre["q"], pre["v"])  # theta_dot+ per unit theta_dot-
-            momentum = fn.momentum(pre["q"], post.v_plus, pre["swing_foot"])
-        foot1_m = pre["swing_foot"]
-        if self.kernel_form:
-            nlp.tie("alpha_1", alpha_1, second_points(alpha_0, span, M, post))
-        else:
-            alpha_1 = second_points(alpha_0, span, M, post)
-            alpha = ca.horzcat(alpha_0, alpha_1, A)
-        constrain_relabelled(nlp, robot, alpha_0, limits)
-        # L+ / L-, L- = 1 / kappa1(theta-)
-        delta = momentum * pre["kappa1"]
-
-        where = {"alpha": alpha, "th_p": th_p, "th_m": th_m}
-        if self.kernel_form:
-            nodes = stance_nodes(
-                nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu,
-                height=self.swing_clearance,
-            )  # fmt: skip
-            integral = nodes.integral
-        else:
-            integrals = stance_integrals(zd, Q, alpha, th_p, th_m)
-            integral = integrals.integral
-        L2_minus = 2 * integral / (1 - delta**2)  # the closed-form periodic orbit
-        if self.kernel_form:
-            stance = stance_node_terms(
-                nlp, zd, Q, nodes, delta**2 * L2_minus, sigma, ends=ends, mu=mu,
-                lift_off=False, limits=limits,
-            )  # fmt: skip
-        else:
-            stance = stance_terms(
-                nlp, zd, Q, integrals, delta**2 * L2_minus, sigma, **where, c_P=c_P, mu=mu,
-                height=self.swing_clearance, lift_off=False, limits=limits,
-            )  # fmt: skip
-        step_time = stance.duration
+        th_m = nlp.variable("theta_minus", 1, 1, th_0 + MIN_WALK_SWEEP, th_0 + STANCE_SWEEP)
+        sigma = nlp.variable("slack", 4, Q.size, 0.0, np.inf, scale=units.energy)
+        step = self._touchdown_rows(nlp, limits, A, th_m)
+        where = {"alpha": step["alpha"], "th_p": step["theta_plus"], "th_m": th_m}
+        nodes = stance_nodes(
+            nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu, height=self.swing_clearance
+        )
+        delta, post, pre = step["delta"], step["post"], step["pre"]
+        L2_minus = 2 * nodes.integral / (1 - delta**2)  # the closed-form periodic orbit
+        stance = stance_terms(
+            nlp, zd, Q, nodes, delta**2 * L2_minus, sigma, ends=step["ends"], mu=mu,
+            lift_off=False, limits=limits,
+        )  # fmt: skip
         # an expression, not running's bounded variable: walking's starts never take it
         # through zero, and as a variable the default sweep's walking took 6 % more iterations
-        step_length = foot1_m[0]
-        nlp.constrain("orbit integral > 0", integral / (m * g), scale=units.unit(3, 1))
-        nlp.constrain("delta^2 < 1", 1 - delta**2, 1e-3)
+        step_length = pre["swing_foot"][0]
+        nlp.constrain("orbit integral > 0", nodes.integral / weight, scale=units.unit(3, 1))
+        nlp.constrain("delta^2 < 1", 1 - delta**2, MIN_DELTA_GAP)
         nlp.constrain("delta > 0", delta)
         nlp.constrain("theta_dot+ > 0", post.theta_dot)
         constrain_impulse(nlp, post.impulse, mu, robot, units.length)  # per unit theta_dot-
@@ -176,38 +128,55 @@ class WalkingProblem(GaitProblem):
             MIN_LIFTOFF_SPEED * units.speed,
             scale=units.speed,
         )
-        constrain_knees(nlp, robot, alpha_1, limits)  # alpha_1 is computed, not a bounded variable
-        nlp.constrain("swing foot touches down at theta-", foot1_m[1], 0.0, 0.0, scale=units.length)
-        nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
-        distance = step_length - speed * step_time
-        nlp.constrain("average speed", distance, 0.0, 0.0, scale=units.length)
-        nlp.objective = stance.work / (m * g * step_length)
-        mech = stance.mech_rate
-        if limited:
-            nlp.build()
-            return nlp
-        self.limit_margin = limits.function(nlp)
-        self.outputs = nlp.function(
-            "walking_outputs",
-            {
-                "alpha": alpha,
-                "theta_plus": th_p,
-                "theta_minus": th_m,
-                "L_minus": ca.sqrt(ca.fmax(L2_minus, 0)),
-                "delta": delta,
-                "step_time": step_time,
-                "step_length": step_length,
-                "energy_rate": stance.energy_rate,
-                "cot": nlp.objective,
-                "positive_work": span
-                * ca.sum1(ca.fmax(mech, 0))
-                @ ca.DM(Q.weights)
-                / (m * g * step_length),
-            },
+        constrain_knees(nlp, robot, step["alpha"][:, 1], limits)  # alpha_1: not bounded
+        touchdown_height = pre["swing_foot"][1]
+        nlp.constrain(
+            "swing foot touches down at theta-", touchdown_height, 0.0, 0.0, scale=units.length
         )
-        nlp.build()
-        self.nlp = nlp
-        return nlp
+        nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
+        distance = step_length - speed * stance.duration
+        nlp.constrain("average speed", distance, 0.0, 0.0, scale=units.length)
+        nlp.objective = stance.work / (weight * step_length)
+        return {
+            "alpha": step["alpha"],
+            "theta_plus": step["theta_plus"],
+            "theta_minus": th_m,
+            "L_minus": ca.sqrt(ca.fmax(L2_minus, 0)),
+            "delta": delta,
+            "step_time": stance.duration,
+            "step_length": step_length,
+            "energy_rate": stance.energy_rate,
+            "cot": nlp.objective,
+            "positive_work": nodes.span
+            * ca.sum1(ca.fmax(stance.mech_rate, 0))
+            @ ca.DM(Q.weights)
+            / (weight * step_length),
+        }
+
+    def _touchdown_rows(self, nlp: NLP, limits: Limits, A: ca.SX, th_m: ca.SX) -> dict:
+        """The HZD invariance conditions through the impact at theta- (per unit theta_dot-):
+        alpha_0 = R alpha_M, theta+ from the continuous pitch, alpha_1 (lifted) from the
+        relabelled post-impact velocity, and delta = L+ / L- = L+ kappa1(theta-). Returns the
+        full Bézier points, theta+, the stance's end kernels' terms (``ends``, ``pre``: at
+        theta- with the impact), the impact (``post``) and delta."""
+        zd, M = self.zd, self.degree
+        c_b = ca.DM(zd.c_b)
+        alpha_M = A[:, -1]
+        alpha_0 = ca.DM(zd.swap_joints()) @ alpha_M
+        th_p = th_m - ca.dot(c_b, alpha_M) + ca.dot(c_b, alpha_0)
+        # alpha_1 lifted: the kernels' inputs linear in the variables (it does not enter at
+        # s = 1, where the impact's kernel is called)
+        alpha_1 = nlp.variable("alpha_1", 4, 1)
+        alpha = ca.horzcat(alpha_0, alpha_1, A)
+        layout = {**END_TERMS, **IMPACT_TERMS}
+        pre = stance_end(nlp, self.impact_kernel, alpha, th_p, th_m, 1.0, layout)
+        ends = [(0.0, stance_end(nlp, self.end_kernel, alpha, th_p, th_m, 0.0)), (1.0, pre)]
+        post = impact_of(pre)  # per unit theta_dot-
+        nlp.tie("alpha_1", alpha_1, second_points(alpha_0, th_m - th_p, M, post))
+        constrain_relabelled(nlp, self.robot, alpha_0, limits)
+        delta = pre["momentum"] * pre["kappa1"]  # L+ / L-, L- = 1 / kappa1(theta-)
+        return {"alpha": alpha, "theta_plus": th_p, "ends": ends, "pre": pre, "post": post,
+                "delta": delta}  # fmt: skip
 
     def _with_slack(self, alpha_free: np.ndarray, theta_minus: float, speed: float):
         """A full variable vector with slacks just above the integrand's mechanical part
@@ -253,7 +222,7 @@ class WalkingProblem(GaitProblem):
         if step is None:
             step = self._step(speed)
         phi = np.arcsin(min(0.45 * step / leg, 0.9))
-        s = np.linspace(0, 1, 60)
+        s = np.linspace(0, 1, FIT_SAMPLES)
         stance_angle = -phi + 2 * phi * s
         swing_angle = phi - 2 * phi * s - retraction * s * np.sin(np.pi * s)
         swing_knee = knee + swing_knee * np.sin(np.pi * s) ** 2
@@ -287,10 +256,7 @@ class WalkingProblem(GaitProblem):
 
     def guess_from(self, parameters: dict, speed: float) -> np.ndarray:
         """The variables of a previous walking solution (continuation in speed or c_P)."""
-        alpha = np.asarray(parameters["alpha"], dtype=float)
-        if alpha.shape != (4, self.degree + 1):  # another degree: refit the curves
-            s = np.linspace(0, 1, 60)
-            alpha = fit_bezier(bezier(alpha, s)[0], s, self.degree)
+        alpha = refit(parameters["alpha"], self.degree)  # another degree: refit the curves
         return self._with_slack(alpha[:, 2:], float(parameters["theta_minus"]), speed)
 
     def sample(

@@ -1,86 +1,31 @@
 """A small named-variable wrapper around CasADi's IPOPT interface.
 
 Variables and constraints carry names, so a result can say which constraint is the worst
-violated; solver failure is data (:class:`Solution` with ``converged``, ``status``,
-``iterations``, ``max_violation``), never a pretend optimum.
+violated; solver failure is data (:class:`~planar_biped.nlp.ipopt.Solution`), never a pretend
+optimum. Most of a gait NLP's rows are calls of per-node kernels (:meth:`NLP.node`,
+:mod:`planar_biped.nlp.kernel_form`): IPOPT's derivatives are then assembled by the chain
+rule from the kernels' own; an NLP without kernel calls is differentiated whole.
 """
 
 from __future__ import annotations
 
-import signal
-import threading
-import time
-from contextlib import contextmanager
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from threadpoolctl import threadpool_limits
 
+from planar_biped.nlp import ipopt
+from planar_biped.nlp.ipopt import COLD, GUESS, WARM, Solution
 from planar_biped.nlp.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
-from planar_biped.nlp.stall_watch import STALLED, StallWatch
+from planar_biped.nlp.stall_watch import StallWatch
 
-# CasADi stops IPOPT on Ctrl-C (its KeyboardInterruptException) and reports the first status;
-# the second when a signal handler's exception interrupts the call of the iteration callback
-INTERRUPTED = ("NonIpopt_Exception_Thrown", "User_Requested_Stop")
-# a start from a constructed guess (the default or a random one): the adaptive barrier without
-# its switch to monotone mode (the line search's filter still globalizes the steps). From the
-# default guesses at 1.5-2.5 m/s (Froude-scaled) the switch cost convergence at 2 of 11 speeds
-# in running for the human and RABBIT (1000 iterations each) and at 1 for Talos; without it
-# all 66 solves of the three shipped robots converge, in 4157 instead of 7034 iterations (the
-# switch's failures counted at 400), to the same optima; 33 random starts: even. From a
-# solution's point without its multipliers (COLD) the switch stays: there it keeps IPOPT at
-# that optimum (without it running at 1.5 m/s left it for one 1.6 % dearer).
-GUESS = {"ipopt.mu_strategy": "adaptive", "ipopt.adaptive_mu_globalization": "never-monotone-mode"}
-COLD = {"ipopt.mu_strategy": "adaptive"}
-# IPOPT's largest Hessian regularization before it turns to its restoration phase (default
-# 1e20). Of 55 running starts at 1.5-2.5 m/s (the default and 4 random guesses per speed), one
-# needed 1e5.5-1e6 in most iterations, failing at the 250-iteration cap at 28 ms each; capped at
-# 1e4 it converges in 218, and the other 54 (and 55 walking starts) take the same path
-MAX_PERTURBATION = 1e4
-WARM = {  # IPOPT's warm start: start near the barrier's end with the given multipliers
-    "ipopt.mu_strategy": "adaptive",
-    "ipopt.mu_init": 1e-4,
-    "ipopt.warm_start_init_point": "yes",
-    # the point kept within 1e-9 of its bounds, the bound multipliers pushed to 1e-6: the
-    # default sweep's warm chains take 132 instead of 302 iterations (walking) and 251
-    # instead of 408 (running); which of two local optima 0.02-0.03 % apart a chain reaches
-    # moves (running 1.6 m/s cheaper, 2.1 m/s dearer). The point pushed to 1e-6 as well:
-    # 3 running points dearer, and from 2.1 m/s the warm solve at 2 takes 28, not 15
-    "ipopt.warm_start_bound_push": 1e-9,
-    "ipopt.warm_start_mult_bound_push": 1e-6,
-    "ipopt.warm_start_slack_bound_push": 1e-9,
-    # MUMPS without its permuting scaling (MC64): near an optimum the same iterations, 10-20 %
-    # cheaper each (running's warm chains of the default sweep: 1.66 instead of 2.0 s). From
-    # guesses it stays: there 4 of 55 running starts failed without it, 0 with
-    "ipopt.mumps_permuting_scaling": 0,
-}
+KernelLoader = Callable[[list[NodeKernel]], list[NodeKernel]]
 
 
-@contextmanager
-def _signals_noted():
-    """The (signal, Python handler) pairs of SIGTERM whose handler raised meanwhile: CasADi
-    swallows the exception a handler raises inside IPOPT (e.g. a sweep's SIGTERM -> exit status
-    143): it reports a stopped solve, a converged one (the handler ran in a function evaluation
-    IPOPT recovered from) or raises an error of its own (it ran in the callback's wrapper)."""
-    received: list = []
-    handler = signal.getsignal(signal.SIGTERM)
-    if not callable(handler) or threading.current_thread() is not threading.main_thread():
-        yield received
-        return
-
-    def note(signum, frame):
-        try:
-            handler(signum, frame)
-        except BaseException:
-            received.append((signum, handler))
-            raise
-
-    signal.signal(signal.SIGTERM, note)
-    try:
-        yield received
-    finally:
-        signal.signal(signal.SIGTERM, handler)
+def uncompiled(kernels: list[NodeKernel]) -> list[NodeKernel]:
+    """The kernels themselves, evaluated by CasADi's virtual machine."""
+    return kernels
 
 
 @dataclass
@@ -92,27 +37,6 @@ class _Block:
     scale: float = 1.0
 
 
-@dataclass(frozen=True)
-class Solution:
-    """What IPOPT returned: named variable values, status and feasibility."""
-
-    values: dict[str, np.ndarray]
-    objective: float
-    converged: bool
-    status: str
-    iterations: int
-    max_violation: float
-    worst_constraint: str
-    wall_time: float
-    x: np.ndarray = field(repr=False)
-    lam_x: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    lam_g: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-
-    def warm_start(self) -> dict[str, list[float]]:
-        """Primal point and multipliers, JSON-ready, to warm-start a neighbouring solve."""
-        return {"x": self.x.tolist(), "lam_x": self.lam_x.tolist(), "lam_g": self.lam_g.tolist()}
-
-
 def named_value(function: ca.Function, x, p, name: str):
     """One named output of ``function`` (x, p) -> outputs."""
     return function(x, p)[function.index_out(name)]
@@ -121,7 +45,9 @@ def named_value(function: ca.Function, x, p, name: str):
 class NLP:
     """Collects named variables (SX), bounds and constraints; builds and runs IPOPT."""
 
-    def __init__(self) -> None:
+    def __init__(self, kernel_loader: KernelLoader = uncompiled) -> None:
+        """``kernel_loader``: the kernels to evaluate in the solver, from the kernels (e.g.
+        :func:`~planar_biped.nlp.compiled.load_kernels`: compiled)."""
         self._vars: list[ca.SX] = []
         self._blocks: list[_Block] = []
         self._params: list[ca.SX] = []
@@ -133,12 +59,10 @@ class NLP:
         self._objective: ca.SX | None = None
         self._calls: list[KernelCall] = []
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
-        self._kernel_built: tuple[dict, dict] | None = None  # the kernel form's problem
+        self._kernel_built: tuple[dict, dict] | None = None  # the problem and derivatives
         self._expanded: list[ca.SX] = []  # the kernel calls' terms, expanded (:meth:`inline`)
         self._targets: tuple[int, ca.Function] | None = None  # (ties, their function)
-        # the kernels to evaluate in the solver (e.g. compiled): kernels -> kernels; None: the
-        # condensed form, every kernel call inlined into one SX graph differentiated whole
-        self.kernel_loader = None
+        self.kernel_loader = kernel_loader
 
     def variable(
         self, name: str, rows: int, cols: int = 1, lower=-np.inf, upper=np.inf, scale: float = 1.0
@@ -326,37 +250,22 @@ class NLP:
         return self.x.shape[0], sum(g.shape[0] for g in self._g) + n_rows
 
     def _ipopt(self, mode: dict):
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": 1000,
-            "ipopt.tol": 1e-8,
-            "ipopt.constr_viol_tol": 1e-8,
-            "ipopt.acceptable_tol": 1e-6,
-            "ipopt.acceptable_iter": 10,
-            "ipopt.max_hessian_perturbation": MAX_PERTURBATION,
-            "show_eval_warnings": False,  # a NaN at a trial point: IPOPT's status says it
-            **self._watch.options,
-            **mode,
-        }
-        opts.update(self._options)
-        if self._calls and self.kernel_loader is not None:
+        opts = ipopt.options(self._watch, mode, self._options)
+        if self._calls:
             problem, derivatives = self._kernel_problem()
             # no parameter multipliers: they would differentiate the kernels again. (IPOPT's
             # gradient-based scaling stays: without it the human at 2 m/s takes 51 instead
             # of 89 iterations, but RABBIT's run at 1.5 m/s does not converge.)
             opts = {**opts, **derivatives, "no_nlp_grad": True, "calc_lam_p": False}
             return ca.nlpsol("gait", "ipopt", problem, opts)
-        if self._fg is None:
-            # common subexpression elimination: the nodes repeat kinematics and inertia
-            # terms; merging them shrinks the graph and its derivatives by ~30 %
-            self._fg = ca.cse(ca.vertcat(self.objective, self.g))  # kernels inlined
+        if self._fg is None:  # no kernel calls: one SX graph differentiated whole
+            # common subexpression elimination: merging repeated terms shrinks the graph
+            self._fg = ca.cse(ca.vertcat(self._objective, ca.vertcat(*self._g)))
         problem = {"x": self.x, "f": self._fg[0], "g": self._fg[1:], "p": self.p}
         return ca.nlpsol("gait", "ipopt", problem, opts)
 
     def _kernel_problem(self) -> tuple[dict, dict]:
-        """The kernel form's problem and derivative functions (built once)."""
+        """The problem and its chain-rule derivative functions (built once)."""
         if self._kernel_built is None:
             kernels = {c.kernel.name: c.kernel for c in self._calls}
             loaded = dict(zip(kernels, self.kernel_loader(list(kernels.values())), strict=True))
@@ -401,37 +310,5 @@ class NLP:
         solver = self._solver_for(kind, max_iterations)
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
-        start = time.perf_counter()
-        self._watch.reset()
-        # one BLAS/OpenMP thread inside the solve (its linear systems are small: more threads
-        # only oversubscribe the cores); the user's process keeps its own thread settings
-        with _signals_noted() as received, threadpool_limits(limits=1):
-            try:
-                result = solver(**args)
-            finally:  # a handler's exception CasADi swallowed, or wrapped in its own: again
-                for signum, handler in received:
-                    handler(signum, None)
-        wall = time.perf_counter() - start
-        self._watch.rethrow()  # Ctrl-C in the callback
-        stats = solver.stats()
-        if stats.get("return_status") in INTERRUPTED and not self._watch.stalled:
-            raise KeyboardInterrupt  # Ctrl-C, which CasADi turns into a status
-        x = np.asarray(result["x"]).ravel()
-        g = np.asarray(result["g"]).ravel()
-        violation = np.maximum(self._g_lo - g, 0.0) + np.maximum(g - self._g_hi, 0.0)
-        violation = np.where(np.isfinite(violation), violation, np.inf)
-        worst = int(np.argmax(violation)) if violation.size else 0
-        status = STALLED if self._watch.stalled else str(stats.get("return_status", "unknown"))
-        return Solution(
-            values=self.unpack(x),
-            objective=float(result["f"]),
-            converged=bool(stats.get("success", False)),
-            status=status,
-            iterations=int(stats.get("iter_count", -1)),
-            max_violation=float(violation.max()) if violation.size else 0.0,
-            worst_constraint=self._row_names[worst] if violation.size else "",
-            wall_time=wall,
-            x=x,
-            lam_x=np.asarray(result["lam_x"]).ravel(),
-            lam_g=np.asarray(result["lam_g"]).ravel(),
-        )
+        bounds = (self._g_lo, self._g_hi)
+        return ipopt.run(solver, args, self._watch, bounds, self._row_names, self.unpack)
