@@ -112,14 +112,14 @@ def _outcome(call: Callable[[], Any]) -> dict[str, Any]:
     except PlanarBipedError as exc:
         return {"converged": False, "gait": None, "reason": str(exc)}
     except Exception as exc:  # a bug at one point must not end the study: report it there
-        interrupt = _interrupt_in(exc)
+        interrupt = interrupt_in(exc)
         if interrupt is not None:
             raise interrupt from None
         reason = f"internal error ({type(exc).__name__}: {exc})"
         return {"converged": False, "gait": None, "reason": reason}
 
 
-def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     """The Ctrl-C or SIGTERM behind an exception, if any: one raised while a C extension ran
     (CasADi's SWIG wrappers) surfaces as the cause of a SystemError ("returned a result with
     an exception set"), and is an interrupt of the study, not an error at one point."""

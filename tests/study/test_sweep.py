@@ -19,8 +19,9 @@ from support.gaits import optimal_gait
 from planar_biped.defaults import DEFAULT_SETTINGS
 from planar_biped.errors import BadInput
 from planar_biped.gait import load_gait, save_gait
+from planar_biped.study.continuation import continuation_chains
 from planar_biped.study.results import Point, transition
-from planar_biped.study.sweep import _continuation_chains, parse_speeds, run_sweep
+from planar_biped.study.sweep import parse_speeds, run_sweep
 
 
 def test_parse_speeds_range_is_inclusive() -> None:
@@ -47,7 +48,7 @@ def test_every_speed_is_reached_from_both_sides(count: int) -> None:
     chains, one arriving from each side (the range's ends: from the default guess), the seed
     by three (the default guess, and one chain from each end)."""
     speeds = [round(1.5 + 0.1 * k, 1) for k in range(count)]
-    chains = _continuation_chains(speeds)
+    chains = continuation_chains(speeds)
     seed = chains[0].speeds[0]
     for chain in chains:
         index = [speeds.index(v) for v in chain.speeds]
@@ -161,7 +162,7 @@ def test_walking_is_reused_whatever_the_shortest_flight_and_sweep_json_records_i
 def test_an_interrupt_swallowed_by_c_code_still_stops_the_sweep(tmp_path, monkeypatch) -> None:
     """A SIGTERM whose exception C code swallowed (CasADi does inside IPOPT's evaluations)
     stops the sweep after the task it landed in; the points finished are kept."""
-    from planar_biped.study import sweep
+    from planar_biped.study import continuation
     from planar_biped.study.results import SweepInterrupted
 
     ran = []
@@ -173,10 +174,10 @@ def test_an_interrupt_swallowed_by_c_code_still_stops_the_sweep(tmp_path, monkey
             except KeyboardInterrupt:
                 pass
         ran.append(task.speed)
-        return sweep.run_task.__wrapped__(task)
+        return continuation.run_task.__wrapped__(task)
 
-    swallowing.__wrapped__ = sweep.run_task
-    monkeypatch.setattr(sweep, "run_task", swallowing)
+    swallowing.__wrapped__ = continuation.run_task
+    monkeypatch.setattr(continuation, "run_task", swallowing)
     with pytest.raises(SweepInterrupted) as stop:
         run_sweep(tmp_path, speeds=[1.8, 1.9, 2.0], gaits=["walking"], figures=False,
                   progress=lambda _: None)  # fmt: skip
