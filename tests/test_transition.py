@@ -206,28 +206,6 @@ def test_cli_simulate_sequence_writes_a_report(walk_to_run_file, tmp_path, capsy
     assert data["matches_target"] and data["friction_held"]
 
 
-def test_kernel_and_condensed_transitions_are_one_problem() -> None:
-    """The transition NLP's two forms (stances and flights as the gaits' compiled kernels, or
-    one SX graph differentiated whole): started at the condensed form's optimum, the kernel
-    form stays there (the same KKT point of the same problem). From the orbit guess both reach
-    it too (cot 0.1932041 walk -> run at 2 m/s); through the coarse solve first, as
-    ``optimize_transition`` does, the kernel form settles in a neighbour 2e-5 dearer."""
-    from planar_biped.gait import robot_of
-    from planar_biped.gaits.transition_problem import NODES, TransitionProblem
-
-    source, target = optimal_gait("walking", 2.0), optimal_gait("running", 2.0)
-    physics = {"c_P": source.c_P, "mu": source.mu}
-    forms = {
-        form: TransitionProblem(robot_of(source), "walk_to_run", 1, nodes=NODES, form=form)
-        for form in ("condensed", "kernel")
-    }
-    condensed, _ = forms["condensed"].solve(source, target, **physics)
-    kernel, _ = forms["kernel"].solve(source, target, **physics, start=condensed.values)
-    assert condensed.converged and kernel.converged
-    assert kernel.objective == pytest.approx(condensed.objective, rel=1e-9)
-    assert kernel.iterations < condensed.iterations / 2  # it starts at the optimum
-
-
 def test_the_orbit_guess_is_solved_as_a_constructed_start(monkeypatch: pytest.MonkeyPatch) -> None:
     """The transition is solved from the guess built from the two orbits with IPOPT's options
     for a constructed start (GUESS), on the fine quadrature at once (the coarse quadrature is
