@@ -35,6 +35,7 @@ SETTLE = 2e-3  # [s] at least; 3 contact time constants (solref): stance is judg
 LOADED = 0.01  # [weight] ... and friction where the averaged F_z exceeds this
 MIN_COM_HEIGHT = 0.4  # [leg length] the centre of mass below this: a fall
 LONGEST_STEP = 3.0  # [nominal step durations] a step not ended by then: a fall
+MAX_TORQUE = 100.0  # [URDF effort limits] a torque beyond: the controller diverged
 
 
 @dataclass(frozen=True)
@@ -135,6 +136,7 @@ class MujocoLoop:
         self.nominal_duration, self.c_P, self.push = nominal_duration, c_P, push
         robot = plant.robot
         self.weight = robot.mass * robot.gravity_acceleration
+        self.effort = float(np.max(robot.effort_limits))  # [N m]
         self.leg_length = float(sum(robot.segment_lengths()[0]))
         self.delay_steps = round(delay / self.dt)
         self.n_average = max(1, round(AVERAGE / self.dt))
@@ -257,12 +259,16 @@ class MujocoLoop:
                     break
             if self.push and push_start is None and len(self._steps) + 1 == self.push.step:
                 push_start = t if (flight_t0 is None and s >= 0.5) else None
+            if not np.all(np.abs(u) < MAX_TORQUE * self.effort):  # also False for NaN
+                return self._steps, f"step {len(self._steps) + 1}: the torques diverged"
             buffer.append(u)
             u_applied = buffer[0]
             plant.set_torques(u_applied)
             plant.data.xfrc_applied[self.trunk, 0] = self._push_force(t, push_start)
             stance_x = float(ctrl.nominal.foot_position(leg)[0])
             mujoco.mj_step(plant.model, plant.data)
+            if plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+                return self._steps, f"step {len(self._steps) + 1}: MuJoCo's integration diverged"
             forces = foot_forces(plant)
             if len(ring) == ring.maxlen:
                 ring_sum -= ring[0]
