@@ -34,17 +34,23 @@ from planar_biped.defaults import (
     SWING_CLEARANCE,
 )
 from planar_biped.gait import Gait
-from planar_biped.gaits.flight import flight_checks, flight_kernel, flight_samples, flight_terms
+from planar_biped.gaits.flight import flight_checks, flight_kernel, flight_terms
 from planar_biped.gaits.limits import Limits, constrain_knees, constrain_relabelled, knee_bounds
 from planar_biped.gaits.problem import FIT_SAMPLES, FLIGHT_FIT_SAMPLES, GaitProblem, refit
 from planar_biped.gaits.stance import (
-    FORCE_TOLERANCE,
     stance_checks,
     stance_end,
     stance_in_time,
     stance_nodes,
     stance_samples,
     stance_terms,
+)
+from planar_biped.gaits.step_sampling import (
+    dense_flight,
+    file_trajectory,
+    lift_off,
+    lift_off_check,
+    step_metrics,
 )
 from planar_biped.gaits.touchdown import (
     constrain_impulse,
@@ -58,20 +64,11 @@ from planar_biped.hzd.bezier import fit_bezier
 from planar_biped.hzd.orbits import RunningOrbit
 from planar_biped.hzd.quadrature import gauss_legendre
 from planar_biped.hzd.zero_dynamics import FlightZeroDynamics
-from planar_biped.metrics import energy_metrics
 from planar_biped.model.functions import RobotFunctions, named
 from planar_biped.model.impact import running_touchdown
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import characteristic_momentum
-from planar_biped.nlp.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    MIN_FLIGHT_SAMPLES,
-    assemble,
-    impact_metrics,
-    torques,
-    trajectory_of,
-)
+from planar_biped.nlp.assemble import DENSE_SAMPLES, assemble
 from planar_biped.nlp.program import NLP, Solution
 
 
@@ -338,8 +335,8 @@ class RunningProblem(GaitProblem):
         urdf_given: str | None = None,
     ) -> Gait:
         """The sampled running gait (stance then flight) with metrics and an honest flag."""
-        robot, zd, fz = self.robot, self.zd, self.fz
-        args = (zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
+        robot = self.robot
+        args = (self.zd, orbit.alpha, orbit.theta_plus, orbit.theta_minus)
         reasons: list[str] = []
         T_s, clock = stance_in_time(*args, orbit.L_plus)
         if T_s is None:
@@ -348,51 +345,19 @@ class RunningProblem(GaitProblem):
         T_f = orbit.flight_duration
         t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
         stance = stance_samples(*args, clock, t_stance)
-        q_lo, v_lo = stance["q"][-1], stance["v"][-1]
-        com0, vcom0 = robot.com(q_lo), robot.com_velocity(q_lo, v_lo)
-        s_flight = np.linspace(0.0, 1.0, DENSE_SAMPLES // 2)
-        flight = flight_samples(fz, orbit, q_lo, com0, vcom0, s_flight)
+        s_flight, flight = dense_flight(self.fz, orbit, stance)
         q_td, v_td = flight["q"][-1], flight["v"][-1]
         step_length = float(robot.foot_position(q_td, 1)[0])  # the old stance foot is at x = 0
-        weight_length = robot.mass * robot.gravity_acceleration * step_length
         hits = running_touchdown(robot, q_td, v_td)
         if not hits.admissible:
             reasons.append("touchdown impulse not admissible (Lambda_z <= 0)")
-        L_minus = robot.angular_momentum(q_lo, v_lo, robot.foot_position(q_lo, 0))
-        energy = [
-            energy_metrics(t, p["u"], p["v"][:, 3:], c_P=c_P, weight_times_length=weight_length)
-            for t, p in ((t_stance, stance), (s_flight * T_f, flight))
-        ]
-        metrics = {k: energy[0][k] + energy[1][k] for k in energy[0]}
-        metrics.update(torques(robot, np.vstack([stance["u"], flight["u"]])))
-        metrics.update(impact_metrics(robot, q_td, v_td, hits, weight_length, L_minus))
-        duration = T_s + T_f
-        metrics.update(
-            step_length=step_length,
-            step_duration=duration,
-            step_frequency=1.0 / duration,
-            stance_duration=T_s,
-            flight_duration=T_f,
-        )
+        parts = [(t_stance, stance), (s_flight * T_f, flight)]
+        metrics = step_metrics(robot, parts, c_P, (q_td, v_td, hits), step_length, (T_s, T_f))
         reasons += stance_checks(stance, robot, mu, lift_off=True)
-        weight = robot.mass * robot.gravity_acceleration
-        if abs(stance["F"][-1, 1]) > FORCE_TOLERANCE * weight:
-            reasons.append(f"dense check: F_z = {stance['F'][-1, 1]:.3g} N at lift-off, not 0")
+        reasons += lift_off_check(stance, robot)
         reasons += flight_checks(flight, robot)
-        # each phase sampled uniformly, stance up to lift-off, flight with at least
-        # MIN_FLIGHT_SAMPLES samples after it (a short flight still resolves its derivatives)
-        share = T_f / duration if np.isfinite(T_f / duration) else 0.5  # a failed point's
-        n_flight = max(MIN_FLIGHT_SAMPLES, round(FILE_SAMPLES * share))
-        n_flight = min(n_flight, FILE_SAMPLES - MIN_FLIGHT_SAMPLES)  # the stance keeps samples
-        t_stance_file = np.linspace(0.0, T_s, FILE_SAMPLES - n_flight)
-        s_flight_file = np.linspace(0.0, 1.0, n_flight + 1)[1:]
-        parts = [
-            stance_samples(*args, clock, t_stance_file),
-            flight_samples(fz, orbit, q_lo, com0, vcom0, s_flight_file),
-        ]
-        t = np.concatenate([t_stance_file, T_s + T_f * s_flight_file])
-        phase = ["stance"] * len(t_stance_file) + ["flight"] * n_flight
-        trajectory = trajectory_of(robot, t, phase, parts)
+        flight_arc = (self.fz, orbit, lift_off(stance))
+        trajectory = file_trajectory(robot, args, clock, T_s, flight_arc)
         cot_quadrature = self.output_values(solution.x, speed, c_P, mu)["cot"]
         notes = []
         if T_f <= 1.01 * self.min_flight:  # honest: a run that would rather not fly

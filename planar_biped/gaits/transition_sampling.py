@@ -18,25 +18,22 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from planar_biped.gaits.flight import flight_checks, flight_samples
+from planar_biped.gaits.flight import flight_checks
 from planar_biped.gaits.stance import (
-    FORCE_TOLERANCE,
     HEIGHT_TOLERANCE,
     stance_checks,
     stance_in_time,
     stance_samples,
 )
-from planar_biped.metrics import energy_metrics
-from planar_biped.model.impact import running_touchdown, walking_impact
-from planar_biped.nlp.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    MIN_FLIGHT_SAMPLES,
-    impact_metrics,
-    knee_checks,
-    torques,
-    trajectory_of,
+from planar_biped.gaits.step_sampling import (
+    dense_flight,
+    file_trajectory,
+    lift_off,
+    lift_off_check,
+    step_metrics,
 )
+from planar_biped.model.impact import running_touchdown, walking_impact
+from planar_biped.nlp.assemble import DENSE_SAMPLES, knee_checks
 from planar_biped.sequence import Sequence, TransitionStep, provenance
 
 if TYPE_CHECKING:
@@ -81,35 +78,22 @@ def sample_step(problem: TransitionProblem, k: int, out: dict, *, c_P: float, mu
     reasons: list[str] = []
     T_s, clock = stance_in_time(*args, L_plus)
     if T_s is None:
-        reasons.append(f"step {k + 1}: the zero dynamics do not reach theta-")
+        reasons.append("the zero dynamics do not reach theta-")
         T_s = clock.end
     t_stance = np.linspace(0.0, T_s, DENSE_SAMPLES)
     stance = stance_samples(*args, clock, t_stance)
     parts = [(t_stance, stance)]
-    parameters = {
-        "alpha": alpha.tolist(),
-        "theta_plus": th_p,
-        "theta_minus": th_m,
-        "L_plus": L_plus,
-        "L_minus": out[f"{k}.L_minus"],
-        "degree": problem.degree,
-        "nodes": problem.quadrature.size,
-        "phase_variable": "theta = pitch + hip_0 + knee_0 / 2",
-    }
-    T_f, arc = 0.0, None
+    parameters = _stance_parameters(problem, k, out, alpha)
+    T_f, flight_arc = 0.0, None
     if running:
-        q_lo, v_lo = stance["q"][-1], stance["v"][-1]
         arc = FlightArc(
             np.asarray(out[f"{k}.alpha_flight"], dtype=float),
             out[f"{k}.flight_duration"],
             out[f"{k}.L_com"],
         )
-        T_f = arc.flight_duration
-        com0, vcom0 = robot.com(q_lo), robot.com_velocity(q_lo, v_lo)
-        flight = flight_samples(
-            problem.fz, arc, q_lo, com0, vcom0, np.linspace(0, 1, DENSE_SAMPLES // 2)
-        )
-        parts.append((T_s + T_f * np.linspace(0, 1, DENSE_SAMPLES // 2), flight))
+        T_f, flight_arc = arc.flight_duration, (problem.fz, arc, lift_off(stance))
+        s_flight, flight = dense_flight(problem.fz, arc, stance)
+        parts.append((T_s + T_f * s_flight, flight))
         parameters.update(
             alpha_flight=arc.alpha_flight.tolist(),
             flight_duration=T_f,
@@ -120,58 +104,37 @@ def sample_step(problem: TransitionProblem, k: int, out: dict, *, c_P: float, mu
         )
         q_end, v_end = flight["q"][-1], flight["v"][-1]
         hits = running_touchdown(robot, q_end, v_end)
-        if abs(stance["F"][-1, 1]) > FORCE_TOLERANCE * robot.mass * robot.gravity_acceleration:
-            reasons.append(f"step {k + 1}: F_z = {stance['F'][-1, 1]:.3g} N at lift-off, not 0")
-        reasons += [f"step {k + 1}: {r}" for r in flight_checks(flight)]
+        reasons += lift_off_check(stance, robot) + flight_checks(flight)
     else:
-        q_end, v_end = stance["q"][-1], stance["v"][-1]
+        q_end, v_end = lift_off(stance)
         hits = walking_impact(robot, q_end, v_end)
     if not hits.admissible:
-        reasons.append(f"step {k + 1}: touchdown impact not admissible")
+        reasons.append("touchdown impact not admissible")
     if not running and abs(robot.foot_position(q_end, 1)[1]) > HEIGHT_TOLERANCE:
-        reasons.append(f"step {k + 1}: foot 1 is not on the ground at touchdown")
+        reasons.append("foot 1 is not on the ground at touchdown")
     step_length = float(robot.foot_position(q_end, 1)[0])  # the stance foot is at x = 0
-    weight_length = robot.mass * robot.gravity_acceleration * step_length
-    energy = [
-        energy_metrics(t, p["u"], p["v"][:, 3:], c_P=c_P, weight_times_length=weight_length)
-        for t, p in parts
-    ]
-    metrics = {key: sum(e[key] for e in energy) for key in energy[0]}
-    metrics.update(torques(robot, np.vstack([p["u"] for _, p in parts])))
-    q_lo, v_lo = stance["q"][-1], stance["v"][-1]
-    L_minus = robot.angular_momentum(q_lo, v_lo, robot.foot_position(q_lo, 0))
-    metrics.update(impact_metrics(robot, q_end, v_end, hits, weight_length, L_minus))
+    metrics = step_metrics(robot, parts, c_P, (q_end, v_end, hits), step_length, (T_s, T_f))
     parameters["delta"] = metrics["delta"]  # L+ after the touchdown ending it / its L-
-    duration = T_s + T_f
-    metrics.update(
-        step_length=step_length,
-        step_duration=duration,
-        step_frequency=1 / duration,
-        stance_duration=T_s,
-        flight_duration=T_f,
-    )
-    reasons += [f"step {k + 1}: {r}" for r in stance_checks(stance, robot, mu, lift_off=running)]
-    trajectory = _file_samples(problem, args, clock, T_s, q_lo, v_lo, arc)
-    reasons += [f"step {k + 1}: {r}" for r in knee_checks(robot, trajectory.q)]
-    step = TransitionStep(problem.kind, step_length / duration, metrics, parameters, trajectory)
-    return step, (q_end, hits.v_plus), reasons
+    reasons += stance_checks(stance, robot, mu, lift_off=running)
+    trajectory = file_trajectory(robot, args, clock, T_s, flight_arc)
+    reasons += knee_checks(robot, trajectory.q)
+    speed = step_length / metrics["step_duration"]
+    step = TransitionStep(problem.kind, speed, metrics, parameters, trajectory)
+    return step, (q_end, hits.v_plus), [f"step {k + 1}: {r}" for r in reasons]
 
 
-def _file_samples(problem, args, clock, T_s: float, q_lo, v_lo, arc: FlightArc | None):
-    """FILE_SAMPLES samples of the step, each phase uniform in time (as in a gait file)."""
-    robot = problem.robot
-    if arc is None:
-        t = np.linspace(0.0, T_s, FILE_SAMPLES)
-        return trajectory_of(robot, t, ["stance"] * FILE_SAMPLES, [stance_samples(*args, clock, t)])
-    T_f = arc.flight_duration
-    n_flight = max(MIN_FLIGHT_SAMPLES, round(FILE_SAMPLES * T_f / (T_s + T_f)))
-    t_stance = np.linspace(0.0, T_s, FILE_SAMPLES - n_flight)
-    s_flight = np.linspace(0.0, 1.0, n_flight + 1)[1:]
-    com0, vcom0 = robot.com(q_lo), robot.com_velocity(q_lo, v_lo)
-    flight = flight_samples(problem.fz, arc, q_lo, com0, vcom0, s_flight)
-    t = np.concatenate([t_stance, T_s + T_f * s_flight])
-    phase = ["stance"] * len(t_stance) + ["flight"] * n_flight
-    return trajectory_of(robot, t, phase, [stance_samples(*args, clock, t_stance), flight])
+def _stance_parameters(problem: TransitionProblem, k: int, out: dict, alpha) -> dict:
+    """What a transition step records of its stance (as a gait file's parameters)."""
+    return {
+        "alpha": alpha.tolist(),
+        "theta_plus": out[f"{k}.theta_plus"],
+        "theta_minus": out[f"{k}.theta_minus"],
+        "L_plus": out[f"{k}.L_plus"],
+        "L_minus": out[f"{k}.L_minus"],
+        "degree": problem.degree,
+        "nodes": problem.quadrature.size,
+        "phase_variable": "theta = pitch + hip_0 + knee_0 / 2",
+    }
 
 
 def sample_transition(

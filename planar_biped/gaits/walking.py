@@ -47,6 +47,7 @@ from planar_biped.gaits.stance import (
     stance_samples,
     stance_terms,
 )
+from planar_biped.gaits.step_sampling import file_trajectory, step_metrics
 from planar_biped.gaits.touchdown import (
     IMPACT_TERMS,
     constrain_impulse,
@@ -56,18 +57,10 @@ from planar_biped.gaits.touchdown import (
 )
 from planar_biped.hzd.bezier import fit_bezier
 from planar_biped.hzd.orbits import WalkingOrbit
-from planar_biped.metrics import energy_metrics
 from planar_biped.model.functions import RobotFunctions
 from planar_biped.model.impact import walking_impact
 from planar_biped.model.robot import Robot
-from planar_biped.nlp.assemble import (
-    DENSE_SAMPLES,
-    FILE_SAMPLES,
-    assemble,
-    impact_metrics,
-    torques,
-    trajectory_of,
-)
+from planar_biped.nlp.assemble import DENSE_SAMPLES, assemble
 from planar_biped.nlp.program import NLP, Solution
 
 
@@ -281,27 +274,15 @@ class WalkingProblem(GaitProblem):
         dense = stance_samples(*args, clock, t_dense)
         q_end, v_end = dense["q"][-1], dense["v"][-1]
         step_length = float(robot.foot_position(q_end, 1)[0] - robot.foot_position(q_end, 0)[0])
-        weight_length = robot.mass * robot.gravity_acceleration * step_length
         hits = walking_impact(robot, q_end, v_end)
         if not hits.admissible:
             reasons.append("impact not admissible (Lambda_z <= 0 or the released foot stays down)")
-        L_minus = robot.angular_momentum(q_end, v_end, robot.foot_position(q_end, 0))
-        metrics = energy_metrics(
-            t_dense, dense["u"], dense["v"][:, 3:], c_P=c_P, weight_times_length=weight_length
-        )
-        metrics.update(torques(robot, dense["u"]))
-        metrics.update(impact_metrics(robot, q_end, v_end, hits, weight_length, L_minus))
-        metrics.update(
-            step_length=step_length,
-            step_duration=duration,
-            step_frequency=1.0 / duration,
-            stance_duration=duration,
-            flight_duration=0.0,
+        parts = [(t_dense, dense)]
+        metrics = step_metrics(
+            robot, parts, c_P, (q_end, v_end, hits), step_length, (duration, 0.0)
         )
         reasons += stance_checks(dense, robot, mu, lift_off=False)
-        t = np.linspace(0.0, duration, FILE_SAMPLES)
-        file = stance_samples(*args, clock, t)
-        trajectory = trajectory_of(robot, t, ["stance"] * FILE_SAMPLES, [file])
+        trajectory = file_trajectory(robot, args, clock, duration)
         cot_quadrature = self.output_values(solution.x, speed, c_P, mu)["cot"]
         return assemble(
             "walking",
