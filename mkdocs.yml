@@ -36,6 +36,8 @@ plugins:
 nav:
   - Home: index.md
   - Guides:
+      - The command line: cli.md
+      - Swapping the robot: robots.md
       - The physics and conventions: physics.md
       - File formats: file-formats.md
       - The sequence file: sequence-file.md
