@@ -12,7 +12,7 @@ import math
 import re
 from typing import TYPE_CHECKING
 
-from planar_biped.defaults import ProblemSettings
+from planar_biped.defaults import MIN_DEGREE, MIN_FLIGHT_DEGREE, ProblemSettings
 from planar_biped.errors import BadInput
 
 if TYPE_CHECKING:
@@ -28,16 +28,26 @@ def robot_spec(args: argparse.Namespace) -> RobotSpec:
 
 
 def problem_settings(args: argparse.Namespace) -> ProblemSettings:
-    """--degree, --nodes, --clearance and --min-flight checked (BadInput naming the option)."""
-    if args.degree < 4:
-        raise BadInput(f"--degree (stance Bézier degree) must be at least 4, got {args.degree}")
+    """--degree, --flight-degree, --nodes, --clearance and --min-flight checked (BadInput
+    naming the option)."""
+    if args.degree < MIN_DEGREE:
+        raise BadInput(
+            f"--degree (stance Bézier degree) must be at least {MIN_DEGREE}, got {args.degree}"
+        )
+    if args.flight_degree < MIN_FLIGHT_DEGREE:
+        raise BadInput(
+            f"--flight-degree (Bézier degree in flight) must be at least {MIN_FLIGHT_DEGREE}, "
+            f"got {args.flight_degree}"
+        )
     if args.nodes < 2:
         raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
     if not (math.isfinite(args.clearance) and args.clearance >= 0):
         raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
     if not (math.isfinite(args.min_flight) and args.min_flight > 0):
         raise BadInput(f"--min-flight must be a positive duration [s], got {args.min_flight}")
-    return ProblemSettings(args.degree, args.nodes, args.clearance, args.min_flight)
+    return ProblemSettings(
+        args.degree, args.nodes, args.clearance, args.min_flight, args.flight_degree
+    )
 
 
 def check_writable(path: str, option: str) -> None:

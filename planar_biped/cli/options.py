@@ -7,6 +7,7 @@ import argparse
 from planar_biped.defaults import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
+    FLIGHT_DEGREE,
     MIN_FLIGHT,
     SWING_CLEARANCE,
 )
@@ -42,13 +43,19 @@ def model_options(p: argparse.ArgumentParser) -> None:
 
 
 def settings_options(p: argparse.ArgumentParser) -> None:
-    """--degree, --nodes, --clearance and --min-flight: the NLP's discretization and design
-    bounds (:class:`planar_biped.defaults.ProblemSettings`)."""
+    """--degree, --flight-degree, --nodes, --clearance and --min-flight: the NLP's
+    discretization and design bounds (:class:`planar_biped.defaults.ProblemSettings`)."""
     p.add_argument(
         "--degree",
         type=int,
         default=DEFAULT_DEGREE,
         help="stance Bézier degree (default %(default)s)",
+    )
+    p.add_argument(
+        "--flight-degree",
+        type=int,
+        default=FLIGHT_DEGREE,
+        help="Bézier degree of the joints in flight, running (default %(default)s)",
     )
     p.add_argument(
         "--nodes", type=int, default=DEFAULT_NODES, help="quadrature nodes (default %(default)s)"

@@ -46,6 +46,7 @@ VARIANTS = (
     *(Variant("clearance", f"{h * 100:g} cm", {"clearance": h}) for h in (0.0, 0.01, 0.05)),
     Variant("segments", "de Leva 1996", segments="de_leva"),
     *(Variant("degree", str(d), {"degree": d}) for d in (5, 7)),
+    Variant("flight degree", "4", {"flight_degree": 4}),
     *(Variant("nodes", str(n), {"nodes": n}) for n in (20, 40)),
     *(Variant("min_flight", f"{t * 1000:g} ms", {"min_flight": t}) for t in (0.02, 0.05)),
     *(Variant("mu", f"{m:g}", mu=m) for m in (0.6, 1.0)),

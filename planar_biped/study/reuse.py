@@ -35,9 +35,11 @@ RECHECK_TOLERANCE = 5e-3  # relative: a file's metrics against its own samples (
 
 def nlp_fields(gait: str | None) -> list[str]:
     """The :class:`ProblemSettings` fields that make a gait's NLP: walking has no flight, so
-    its files record no shortest flight and every ``min_flight`` gives the same walking gait."""
+    its files record no shortest flight nor flight degree, and every ``min_flight`` and
+    ``flight_degree`` gives the same walking gait."""
     names = [f.name for f in dataclasses.fields(ProblemSettings)]
-    return [k for k in names if not (gait == "walking" and k == "min_flight")]
+    flight = ("min_flight", "flight_degree")
+    return [k for k in names if not (gait == "walking" and k in flight)]
 
 
 def settings_of(gait: Gait) -> ProblemSettings:
@@ -50,6 +52,7 @@ def settings_of(gait: Gait) -> ProblemSettings:
         int(p.get("nodes", DEFAULT_SETTINGS.nodes)),
         float(p.get("clearance", -1.0)),  # files before the zero-slope clearance: recompute
         float(p.get("min_flight", DEFAULT_SETTINGS.min_flight)),
+        int(p.get("flight_degree", DEFAULT_SETTINGS.flight_degree)),
     )
 
 

@@ -51,3 +51,47 @@ def test_a_transition_between_degree_8_gaits_meets_both_orbits(source: str, targ
 def test_too_low_a_degree_is_refused(option: str, value: int) -> None:
     with pytest.raises(BadInput, match=option):
         optimize_gait("running", 2.0, **{option: value})
+
+
+def test_a_sweeps_maneuvers_at_degree_8_flight_4_converge(tmp_path) -> None:
+    """The sweep's maneuver step (:func:`write_maneuvers`, run -> walk in two steps where one
+    is infeasible) between stance-degree-8 / flight-degree-4 gaits: both directions converge,
+    meet both orbits, and their sequence files record the degrees."""
+    from planar_biped.sequence import load_sequence
+    from planar_biped.study.maneuvers import write_maneuvers
+
+    gaits = {(kind, 2.0): gait(kind) for kind in ("walking", "running")}
+    rows = write_maneuvers(tmp_path, gaits, {"speed": 2.0, "cot": 0.14}, lambda _line: None)
+    assert [r["direction"] for r in rows] == ["walk_to_run", "run_to_walk"]
+    for row in rows:
+        assert row["converged"], row.get("reason")
+        sequence = load_sequence(tmp_path / row["file"])
+        assert max(sequence.mismatch.values()) <= 1e-4
+        for step in sequence.steps:
+            assert step.parameters["degree"] == DEGREE
+            assert np.shape(step.parameters["alpha"]) == (4, DEGREE + 1)
+            if "alpha_flight" in step.parameters:
+                assert np.shape(step.parameters["alpha_flight"]) == (4, FLIGHT_DEGREE + 1)
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [(["--flight-degree", "1"], "--flight-degree"), (["--degree", "3"], "--degree")],
+)
+def test_the_command_line_refuses_too_low_a_degree(argv: list[str], named: str, capsys) -> None:
+    """Exit 2 and one line naming the option, before any work."""
+    from planar_biped.cli import main
+
+    assert main(["optimize", "running", "--speed", "2.0", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert named in err and "\n" not in err and "Traceback" not in err
+
+
+def test_the_flight_degree_option_reaches_the_settings() -> None:
+    """``--flight-degree 5`` on sweep is the settings' flight degree (the default 3)."""
+    from planar_biped.cli.arguments import problem_settings
+    from planar_biped.cli.parser import build_parser
+
+    parser = build_parser()
+    for argv, expected in ((["sweep"], 3), (["sweep", "--flight-degree", "5"], 5)):
+        assert problem_settings(parser.parse_args(argv)).flight_degree == expected
