@@ -60,8 +60,12 @@ class ProblemSettings:
     ``degree`` and ``nodes``: stance Bézier degree (at least MIN_DEGREE) and Gauss-Legendre
     nodes; ``clearance`` [m]: the swing foot's clearance at mid-step; ``min_flight`` [s]: the
     shortest flight; ``flight_degree``: the Bézier degree of the joints in flight (at least
-    MIN_FLIGHT_DEGREE; running only, recorded in running gait files' parameters). The fields
-    keep their order (positional callers); ``flight_degree`` is the last.
+    MIN_FLIGHT_DEGREE; running only, recorded in running gait files' parameters).
+    ``max_torque_rate`` [N m/s]: a bound on |du/dt| of every joint within each phase (an
+    actuator's slew rate; None: unbounded, the paper's problem; jumps at the impacts and at
+    lift-off are events, not bounded). ``braking_cost`` k >= 0: the cost integrand is
+    max(P, 0) + k max(-P, 0), P = c_P u^2 + u qdot per joint (eq. 6 is k = 0; k = 1 charges
+    |P|, braking as dear as driving). The fields keep their order (positional callers).
     """
 
     degree: int = DEFAULT_DEGREE
@@ -69,6 +73,8 @@ class ProblemSettings:
     clearance: float = SWING_CLEARANCE
     min_flight: float = MIN_FLIGHT
     flight_degree: int = FLIGHT_DEGREE
+    max_torque_rate: float | None = None
+    braking_cost: float = 0.0
 
 
 DEFAULT_SETTINGS = ProblemSettings()
