@@ -14,6 +14,7 @@ from the JSON the studies wrote, so a number quoted in prose is never typed by h
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import re
 import shutil
@@ -108,9 +109,55 @@ def headline_block() -> str:
     )
 
 
+SUBPACKAGES = [
+    "model",
+    "hzd",
+    "nlp",
+    "gaits",
+    "collocation",
+    "sim",
+    "viz",
+    "study",
+    "validate",
+    "cli",
+]
+
+
+def _summary(path: Path) -> str:
+    """The first sentence of a module's docstring, for a table cell (Sphinx roles dropped)."""
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    text = " ".join(doc.split("\n\n")[0].split())
+    end = re.search(r"\.\s+(?=[A-Z])", text)
+    text = text if end is None else text[: end.start() + 1]
+    text = re.sub(r":\w+:`~?([^`]+)`", r"`\1`", text).replace("``", "`")
+    return text.replace("|", "\\|")
+
+
+def modules_block() -> str:
+    """One table per layer of the package: every module and what it holds (its docstring),
+    so docs/architecture.md lists exactly the files there are."""
+    package = ROOT / "planar_biped"
+    groups = {"top level": sorted(p for p in package.glob("*.py") if p.name != "__init__.py")}
+    for name in SUBPACKAGES:
+        groups[f"{name}/"] = sorted(
+            p for p in (package / name).glob("*.py") if p.name not in ("__init__.py", "__main__.py")
+        )
+    unlisted = {p.name for p in package.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    if unlisted - set(SUBPACKAGES):
+        raise KeyError(
+            f"subpackages missing from SUBPACKAGES: {sorted(unlisted - set(SUBPACKAGES))}"
+        )
+    tables = []
+    for title, paths in groups.items():
+        rows = [f"| `{p.relative_to(package).as_posix()}` | {_summary(p)} |" for p in paths]
+        tables.append("\n".join([f"| {title} | what it holds |", "| --- | --- |", *rows]))
+    return "\n\n".join(tables) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "table1": table1_block,
     "headline": headline_block,
+    "modules": modules_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
