@@ -26,7 +26,11 @@ import numpy as np
 
 from planar_biped.collocation import mesh
 from planar_biped.collocation.kernels import FLIGHT_TERMS, STANCE_TERMS
-from planar_biped.gaits.stance import knee_bounds
+
+try:  # the gait NLPs' limits module (being split out of gaits.stance)
+    from planar_biped.gaits.limits import knee_bounds
+except ImportError:  # pragma: no cover
+    from planar_biped.gaits.stance import knee_bounds
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 from planar_biped.nlp.kernel_form import NodeKernel, split_terms
@@ -37,7 +41,8 @@ BASE_RANGE = 10.0  # [m] design bound of the base position in flight (generous)
 
 
 class Phase:
-    """One mode (``kind`` "stance" or "flight") with ``intervals`` Hermite–Simpson intervals."""
+    """One mode (``kind`` "stance" or "flight") on a Hermite–Simpson mesh of ``fractions``
+    (:mod:`.mesh`: the intervals' shares of the mode's duration)."""
 
     def __init__(
         self,
@@ -47,11 +52,12 @@ class Phase:
         *,
         name: str,
         kind: str,
-        intervals: int,
+        fractions: np.ndarray,
         duration: tuple[float, float],
     ) -> None:
         self.nlp, self.robot, self.name, self.kind = nlp, robot, name, kind
-        self.intervals = intervals
+        self.fractions = np.asarray(fractions, dtype=float) / np.sum(fractions)
+        self.intervals = intervals = len(self.fractions)
         self.units = units = Scales.of(robot)
         n = mesh.points(intervals)
         self.n_points = n
@@ -76,7 +82,7 @@ class Phase:
         self.sigma = nlp.variable(f"{name}_slack", 4, n, 0.0, np.inf, scale=self.power_unit)
         lo, hi = duration
         self.T = nlp.variable(f"{name}_duration", 1, 1, lo, hi, scale=units.time)
-        self.h = self.T / intervals
+        self.h = self.T * ca.DM(self.fractions).T  # (1, N) interval lengths [s]
         self.terms = [self._call(kernel, k) for k in range(n)]
 
     def _coordinate_bounds(self, nq: int) -> tuple[np.ndarray, np.ndarray]:
@@ -119,11 +125,12 @@ class Phase:
 
     def constrain_energy(self, c_P: ca.SX) -> ca.SX:
         """sigma >= c_P u^2 + u qdot (eq. 6 exact through the slacks); returns the phase's
-        electric energy [J] by Simpson's rule."""
+        mean electric power [W], its energy by Simpson's rule over the duration: linear in
+        the slacks (the energy is T times it)."""
         power = c_P * self.u**2 + self.u * self.joint_rates
         self.nlp.constrain(f"{self.name} slack >= electric power", self.sigma - power,
                            scale=self.power_unit)  # fmt: skip
-        return ca.sum1(mesh.simpson(self.sigma, self.h))
+        return ca.sum1(mesh.simpson(self.sigma, ca.DM(self.fractions).T))
 
     def constrain_friction(self, mu: ca.SX) -> None:
         """mu F_z - |F_x| >= 0 at every point (stance)."""
@@ -136,8 +143,8 @@ class Phase:
     def constrain_torque_rate(self, max_rate: float) -> None:
         """|du/dt| <= max_rate [N m/s] of the quadratic torques (their derivative is linear
         in each interval: its ends bound it)."""
-        start, end = mesh.rate_at_knots(self.u, 1.0)
-        bound = max_rate * self.h
+        start, end = mesh.rate_at_knots(self.u)
+        bound = ca.repmat(max_rate * self.h, 4, 1)
         unit = self.units.energy
         for d in (start, end):
             self.nlp.constrain("torque rate", (bound - d) / unit)

@@ -24,7 +24,7 @@ def stance_values(problem, gait: Gait, c_P: float) -> dict[str, np.ndarray]:
     traj = gait.trajectory
     phase = problem.phases[0]
     duration = float(traj.t[-1] - traj.t[0])
-    times = traj.t[0] + mesh.phase_of_points(phase.intervals) * duration
+    times = traj.t[0] + mesh.phase_of_points(phase.fractions) * duration
     q, v, a = (_at(traj.t, x, times)[2:] for x in (traj.q, traj.v, traj.a))
     u = _at(traj.t, traj.u, times)
     F = _at(traj.t, traj.grf, times)

@@ -15,7 +15,8 @@ The same hybrid model, objective and constraints as the Bézier walking NLP
   problem's profile; with ``free_phase``, at the time fraction t / T);
 - theta_dot >= MIN_THETA_DOT at every point unless ``free_phase``;
 - cost: eq. 6, sum_i int max(c_P u_i^2 + u_i qdot_i, 0) dt / (m g l_step), exact through
-  the slacks, by Simpson's rule.
+  the slacks, by Simpson's rule; with l_step = speed x T (a constraint) the objective is
+  the mean electric power over m g speed, linear in the slacks.
 """
 
 from __future__ import annotations
@@ -40,11 +41,12 @@ from planar_biped.nlp.compiled import load_kernels
 from planar_biped.nlp.kernel_form import split_terms
 from planar_biped.nlp.program import NLP
 
+TRANSCRIPTION = "hermite-simpson"
 STEP_TIME = (0.1, 1.5)  # [s] design range of the step time (human; Froude-scaled)
 
 
 class WalkingCollocation:
-    """The walking collocation NLP of a robot on N intervals; ``nlp`` and ``outputs``."""
+    """The walking collocation NLP of a robot on a mesh (``fractions``); ``nlp`` and ``outputs``."""
 
     gait = "walking"
 
@@ -52,14 +54,15 @@ class WalkingCollocation:
         self,
         robot: Robot,
         *,
-        intervals: int,
+        fractions: np.ndarray,
         clearance: float,
         free_phase: bool = False,
         max_torque_rate: float | None = None,
         functions: RobotFunctions | None = None,
     ) -> None:
         self.robot = robot
-        self.intervals = intervals
+        self.fractions = np.asarray(fractions, dtype=float)
+        self.intervals = len(self.fractions)
         self.swing_clearance = clearance
         self.free_phase = free_phase
         self.max_torque_rate = max_torque_rate
@@ -76,11 +79,11 @@ class WalkingCollocation:
         speed, c_P, mu = nlp.parameter("speed"), nlp.parameter("c_P"), nlp.parameter("mu")
         duration = tuple(t * units.time for t in STEP_TIME)
         stance = Phase(nlp, robot, stance_point_kernel(self.functions), name="stance",
-                       kind="stance", intervals=self.intervals, duration=duration)  # fmt: skip
+                       kind="stance", fractions=self.fractions, duration=duration)  # fmt: skip
         self.phases = [stance]
         stance.constrain_dynamics()
         stance.constrain_friction(mu)
-        work = stance.constrain_energy(c_P)
+        mean_power = stance.constrain_energy(c_P)  # [W]
         if self.max_torque_rate is not None:
             stance.constrain_torque_rate(self.max_torque_rate)
         theta = stance.q[0, :] + ca.DM(self.c_b).T @ stance.q[1:, :]
@@ -93,7 +96,8 @@ class WalkingCollocation:
         nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
         nlp.constrain("average speed", step_length - speed * stance.T, 0, 0, scale=units.length)
         weight = robot.mass * robot.gravity_acceleration
-        nlp.objective = work / (weight * step_length)
+        # eq. 6: E / (m g l_step) with l_step = speed T (a constraint): linear in the slacks
+        nlp.objective = mean_power / (weight * speed)
         self.outputs = nlp.function(
             "collocation_outputs",
             {
@@ -112,13 +116,14 @@ class WalkingCollocation:
 
     def _constrain_swing(self, nlp: NLP, stance: Phase, theta: ca.SX) -> None:
         """The swing foot above the clearance profile at the interior points, on the ground
-        at the last (touchdown)."""
-        n = stance.n_points
+        at the last (touchdown); the phase s = (theta - theta+) / (theta- - theta+)."""
         height = stance.term("foot1")[1, :]
         if self.free_phase:
-            s = ca.DM(np.linspace(0.0, 1.0, n)).T
-        else:
-            s = (theta - theta[0]) / (theta[-1] - theta[0])
+            s = ca.DM(mesh.phase_of_points(stance.fractions)).T
+        else:  # theta+ and the span lifted: s couples every point with two scalars only
+            theta_plus = nlp.lift("theta_plus", theta[0])
+            span = nlp.lift("theta_span", theta[-1] - theta[0], lower=1e-3)
+            s = (theta - theta_plus) / span
         above = height[1:-1] - clearance(s[1:-1], self.swing_clearance)
         nlp.constrain("swing foot above ground", above, scale=self.units.length)
         nlp.constrain("swing foot touches down", height[-1], 0, 0, scale=self.units.length)
@@ -146,6 +151,25 @@ class WalkingCollocation:
         nlp.constrain("periodic v (legs relabelled)", stance.v[:, 0] - v_next, 0, 0,
                       scale=units.rate)  # fmt: skip
         return impact
+
+    def output_values(self, x: np.ndarray, speed: float, c_P: float, mu: float) -> dict:
+        """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
+        values = self.outputs(x, [speed, c_P, mu])
+        out = {}
+        for name, value in zip(self.outputs.name_out(), values, strict=True):
+            array = np.asarray(value)
+            out[name] = float(array.ravel()[0]) if array.size == 1 else array
+        return out
+
+    def discretization(self) -> dict:
+        """What a gait file records of the transcription."""
+        return {
+            "transcription": TRANSCRIPTION,
+            "intervals": self.intervals,
+            "points": 2 * self.intervals + 1,
+            "mesh": self.fractions.tolist(),
+            "clearance": self.swing_clearance,
+        }
 
     @staticmethod
     def _largest_defect(phase: Phase) -> ca.SX:

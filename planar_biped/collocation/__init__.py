@@ -1,0 +1,7 @@
+"""Direct collocation of the full hybrid model: the parametrization-free optimum (issue 32).
+
+The same hybrid model, objective (eq. 6) and constraints as the Bézier gait NLPs
+(:mod:`planar_biped.gaits`), transcribed in time by Hermite–Simpson collocation with free
+torques; its optimum bounds every Bézier degree from below (with theta_dot > 0).
+Entry point: :func:`planar_biped.collocation.optimize.optimize_collocation`.
+"""

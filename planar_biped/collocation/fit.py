@@ -1,0 +1,54 @@
+"""Virtual constraints for the paper's controller from a collocation gait: a Bézier in theta.
+
+Any stance whose phase variable theta (:mod:`planar_biped.hzd.phase`) is monotone is the
+virtual constraint q_b = h_d(s) of some function of s = (theta - theta+) / (theta- - theta+).
+:func:`fit_virtual_constraints` fits a Bézier polynomial of a high degree M (paper eq. 2)
+through the samples by least squares, its ends fixed so the HZD invariance conditions of the
+samples are kept (Westervelt et al. 2007, section 6.3.1): alpha_0 and alpha_M the first and
+last joint angles [rad], alpha_1 and alpha_{M-1} from the slopes dq_b/dtheta = qdot_b /
+theta_dot there. The parameters it returns have the layout of a Bézier walking gait's
+(``alpha``, ``theta_plus``, ``theta_minus``), so :func:`planar_biped.sim.closed_loop.simulate`
+runs it; the fit's largest error [rad] is reported beside them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planar_biped.hzd.bezier import bernstein, bezier
+
+FIT_DEGREE = 20  # Bézier degree of the fitted virtual constraints
+
+
+def fit_virtual_constraints(
+    theta: np.ndarray, theta_dot: np.ndarray, joints: np.ndarray, rates: np.ndarray,
+    degree: int = FIT_DEGREE,
+) -> dict | None:  # fmt: skip
+    """alpha (4 x (degree + 1)), theta_plus, theta_minus [rad] and the fit's largest errors
+    in q_b [rad] and in dq_b/ds of samples theta (n,), theta_dot (n,) [rad/s], joints and
+    their rates (n, 4); None when theta is not strictly increasing (no phase variable)."""
+    if not np.all(np.diff(theta) > 0) or np.any(theta_dot <= 0):
+        return None
+    th_p, th_m = float(theta[0]), float(theta[-1])
+    span = th_m - th_p
+    s = (theta - th_p) / span
+    slope = rates / theta_dot[:, None] * span  # dq_b/ds
+    alpha = np.zeros((4, degree + 1))
+    alpha[:, 0], alpha[:, -1] = joints[0], joints[-1]
+    alpha[:, 1] = alpha[:, 0] + slope[0] / degree
+    alpha[:, -2] = alpha[:, -1] - slope[-1] / degree
+    B = bernstein(s, degree)  # (degree + 1, n)
+    fixed = [0, 1, degree - 1, degree]
+    free = list(range(2, degree - 1))
+    rest = joints.T - alpha[:, fixed] @ B[fixed]
+    solution, *_ = np.linalg.lstsq(B[free].T, rest.T, rcond=None)
+    alpha[:, free] = solution.T
+    h, dh, _ = bezier(alpha, s)
+    return {
+        "alpha": alpha,
+        "theta_plus": th_p,
+        "theta_minus": th_m,
+        "fit_degree": degree,
+        "fit_error": float(np.abs(h - joints.T).max()),
+        "fit_slope_error": float(np.abs(dh - slope.T).max()),
+    }
