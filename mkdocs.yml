@@ -59,6 +59,8 @@ nav:
       - Robots: api/model.md
       - Gaits: api/gaits.md
       - Studies: api/study.md
+      - Collocation: api/collocation.md
       - Simulation: api/sim.md
+      - Validation: api/validate.md
       - Pictures: api/viz.md
       - Files and errors: api/files.md
