@@ -30,7 +30,7 @@ plugins:
             members_order: source
             filters: ["!^_"]
   - mkdocs-jupyter:
-      execute: true
+      execute: !ENV [PLANAR_BIPED_DOCS_EXECUTE, true]
       include: ["notebooks/*.ipynb"]
       allow_errors: false
 nav:

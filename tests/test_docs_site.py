@@ -35,7 +35,12 @@ def _needs(module: str, extra: str) -> None:
 @pytest.mark.slow
 def test_the_documentation_site_builds_in_strict_mode(tmp_path: Path) -> None:
     _needs("mkdocs", "docs")
-    env = {**os.environ, "PLANAR_BIPED_NOTEBOOK_TEST": "1", "MPLBACKEND": "Agg"}
+    env = {
+        **os.environ,
+        "PLANAR_BIPED_NOTEBOOK_TEST": "1",
+        "MPLBACKEND": "Agg",
+        "NO_MKDOCS_2_WARNING": "1",
+    }
     run = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=900,
