@@ -28,8 +28,8 @@ def robot_spec(args: argparse.Namespace) -> RobotSpec:
 
 
 def problem_settings(args: argparse.Namespace) -> ProblemSettings:
-    """--degree, --flight-degree, --nodes, --clearance and --min-flight checked (BadInput
-    naming the option)."""
+    """--degree, --flight-degree, --nodes, --clearance, --min-flight, --max-torque-rate and
+    --braking-cost checked (BadInput naming the option)."""
     if args.degree < MIN_DEGREE:
         raise BadInput(
             f"--degree (stance Bézier degree) must be at least {MIN_DEGREE}, got {args.degree}"
@@ -45,8 +45,13 @@ def problem_settings(args: argparse.Namespace) -> ProblemSettings:
         raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
     if not (math.isfinite(args.min_flight) and args.min_flight > 0):
         raise BadInput(f"--min-flight must be a positive duration [s], got {args.min_flight}")
+    rate, k = args.max_torque_rate, args.braking_cost
+    if rate is not None and not (math.isfinite(rate) and rate > 0):
+        raise BadInput(f"--max-torque-rate must be a positive rate [N m/s], got {rate}")
+    if not (math.isfinite(k) and k >= 0):
+        raise BadInput(f"--braking-cost must be a non-negative number, got {k}")
     return ProblemSettings(
-        args.degree, args.nodes, args.clearance, args.min_flight, args.flight_degree
+        args.degree, args.nodes, args.clearance, args.min_flight, args.flight_degree, rate, k
     )
 
 

@@ -43,8 +43,9 @@ def model_options(p: argparse.ArgumentParser) -> None:
 
 
 def settings_options(p: argparse.ArgumentParser) -> None:
-    """--degree, --flight-degree, --nodes, --clearance and --min-flight: the NLP's
-    discretization and design bounds (:class:`planar_biped.defaults.ProblemSettings`)."""
+    """--degree, --flight-degree, --nodes, --clearance, --min-flight, --max-torque-rate and
+    --braking-cost: the NLP's discretization, design bounds and cost
+    (:class:`planar_biped.defaults.ProblemSettings`)."""
     p.add_argument(
         "--degree",
         type=int,
@@ -73,6 +74,21 @@ def settings_options(p: argparse.ArgumentParser) -> None:
         default=MIN_FLIGHT,
         metavar="S",
         help="shortest flight of a run [s] (default %(default)s)",
+    )
+    p.add_argument(
+        "--max-torque-rate",
+        type=float,
+        default=None,
+        metavar="R",
+        help="bound on every joint's |du/dt| within a phase [N m/s] (default: none, the paper's)",
+    )
+    p.add_argument(
+        "--braking-cost",
+        type=float,
+        default=0.0,
+        metavar="K",
+        help="adds K max(-P, 0) to eq. 6's max(P, 0), P = c_P u^2 + u qdot (default 0, the "
+        "paper's; 1 charges |P|)",
     )
 
 

@@ -13,13 +13,19 @@ same formulas, then re-checked densely.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from planar_biped.gaits.limits import Limits, constrain_efforts, limit_checks
+from planar_biped.gaits.limits import (
+    Limits,
+    constrain_efforts,
+    constrain_torque_rates,
+    limit_checks,
+)
 from planar_biped.gaits.stance import HEIGHT_TOLERANCE
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import cumulative_simpson, hermite
@@ -55,14 +61,15 @@ FLIGHT_RATE, FLIGHT_TORQUE, FLIGHT_ENERGY = 0, slice(1, 5), slice(5, 9)
 FLIGHT_FOOT = (slice(9, 11), slice(11, 13))
 
 
-def flight_kernel(fz: FlightZeroDynamics) -> NodeKernel:
+def flight_kernel(fz: FlightZeroDynamics, braking: float = 0.0) -> NodeKernel:
     """The flight at one quadrature node as a kernel K(u, p) (nlp.kernel_form).
 
     u = (qb (4), dqb/ds (4), d2qb/ds2 (4), T_f, L_c, sigma_f (4)), p = (s_f, c_P). In flight
     the torques, the pitch rate and the feet relative to the centre of mass do not depend on
     the pitch or on where the centre of mass is (a free body in a uniform field), so the
     kernel evaluates them at zero pitch with the centre of mass at rest at the origin.
-    Rows: sigma_f >= the electric energy per unit s_f (eq. 6), in the robot's units. Terms:
+    Rows: sigma_f >= the electric energy per unit s_f (eq. 6), in the robot's units (with a
+    ``braking`` cost k > 0 also sigma_f >= -k x that energy, as in the stance). Terms:
     the pitch rate [rad/s], u (4) [N m], the energy per unit s_f (4) [J], both feet from the
     centre of mass at zero pitch (x, z) [m].
     """
@@ -75,10 +82,14 @@ def flight_kernel(fz: FlightZeroDynamics) -> NodeKernel:
     feet = named(fz.functions.kinematics, ca.vertcat(0, 0, 0, qb))
     relative = [feet[f] - feet["com"] for f in ("foot0", "foot1")]
     rows = (sigma - energy) / units.energy
+    names = list(FLIGHT_ROWS)
+    if braking > 0:
+        rows = ca.vertcat(rows, (sigma + braking * energy) / units.energy)
+        names += ["flight slack >= braking_cost x braking power"] * 4
     terms = ca.vertcat(o["pitch_rate"], o["u"], energy, *relative)
-    n = len(FLIGHT_ROWS)
+    n = len(names)
     return NodeKernel.of(
-        "flight_node", u_in, p, rows, terms, FLIGHT_ROWS, np.zeros(n), np.full(n, np.inf)
+        "flight_node", u_in, p, rows, terms, names, np.zeros(n), np.full(n, np.inf)
     )
 
 
@@ -103,13 +114,15 @@ def flight_terms(
     L_com: ca.SX,
     c_P: ca.SX,
     limits: Limits | None = None,
+    max_torque_rate: float | None = None,
 ) -> FlightTerms:
     """Adds the flight's rows to ``nlp``: one kernel call per node (``alpha_f``, ``T_f`` [s]
     and ``L_com`` [kg m^2/s] linear in the variables: lifted), both feet above the ground at
     the nodes and at touchdown (the pitch, the integral of the kernels' pitch rates, and the
     ballistic centre of mass from ``com_lo``, ``vcom_lo`` at lift-off place them), foot 1 on
     the ground at T_f, the URDF's effort limits at the nodes (into ``limits``; None: not
-    imposed, only checked densely), slacks >= electric power (eq. 6)."""
+    imposed, only checked densely; with ``max_torque_rate`` [N m/s] the torque rate between
+    neighbouring nodes too), slacks >= electric power (eq. 6)."""
     units = Scales.of(fz.robot)
     g_vec = ca.DM([0.0, -fz.robot.gravity_acceleration])
     terms = []
@@ -126,6 +139,10 @@ def flight_terms(
             nlp.constrain("feet above ground in flight", height, scale=units.length)
         if limits is not None:
             constrain_efforts(limits, fz.robot, t[FLIGHT_TORQUE])
+    if limits is not None and max_torque_rate is not None:
+        s_f = [float(x) for x in Qf.nodes]
+        steps = [T_f * (b - a) for a, b in itertools.pairwise(s_f)]
+        constrain_torque_rates(limits, [t[FLIGHT_TORQUE] for t in terms], steps, max_torque_rate)
     pitch_td = q_lo[2] + T_f * ca.dot(ca.DM(Qf.weights), rates)
     td = named(fz.node, 1.0, alpha_f, T_f, pitch_td, com_lo, vcom_lo, L_com)
     nlp.constrain("foot 1 touches down at T_f", td["foot1"][1], 0.0, 0.0, scale=units.length)

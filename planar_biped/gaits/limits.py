@@ -20,6 +20,7 @@ from planar_biped.nlp.program import NLP
 LIMIT_TOLERANCE = 1e-6  # [rad], [effort]: dense check of the URDF's position and effort limits
 HIP_RANGE = 1.6  # [rad] design box of the hips about the standing pose: within +-HIP_RANGE
 KNEE_RANGE = 2.5  # [rad] of the knees: sign * (q - standing) in [0, KNEE_RANGE]
+RATE_TOLERANCE = 1e-3  # relative: dense check of the torque rate bound (finite differences)
 FINITE = 1e20  # an infinite URDF limit, as a finite bound of a constraint row
 
 
@@ -101,6 +102,27 @@ def constrain_efforts(limits: Limits, robot: Robot, u: ca.SX) -> None:
     for k in np.flatnonzero(np.isfinite(robot.effort_limits)):
         effort = float(robot.effort_limits[k]) * limits.effort_share
         limits.constrain(f"effort limit of {robot.joint_names[k]}", u[k] / effort, -1.0, 1.0)
+
+
+def constrain_torque_rates(limits: Limits, torques: list, steps: list, rate: float) -> None:
+    """|u_(k+1) - u_k| <= effort_share x ``rate`` x dt_k [N m] for the torques (4,) [N m] at
+    consecutive points of a phase, ``steps`` dt_k [s] apart: the torque rate bound [N m/s]
+    of an actuator, as a limit (set aside, then imposed and tightened as the efforts are)."""
+    for k, dt in enumerate(steps):
+        bound = rate * limits.effort_share * dt
+        limits.constrain("torque rate limit", (torques[k + 1] - torques[k]) / bound, -1.0, 1.0)
+
+
+def rate_checks(parts: list[tuple[np.ndarray, dict]], rate: float | None) -> tuple[float, list]:
+    """(largest |du/dt| [N m/s] within the phases ``parts`` ((t [s], samples with u) each),
+    the dense check's reasons against ``rate`` [N m/s], None: no bound)."""
+    peak = max(
+        float(np.abs(np.diff(p["u"], axis=0) / np.diff(t)[:, None]).max()) if len(t) > 1 else 0.0
+        for t, p in parts
+    )
+    if rate is None or peak <= rate * (1 + RATE_TOLERANCE):
+        return peak, []
+    return peak, [f"dense check: torque rate {peak:.4g} N m/s beyond the bound {rate:g} N m/s"]
 
 
 def constrain_knees(nlp: NLP, robot: Robot, points: ca.SX, limits: Limits | None = None) -> None:

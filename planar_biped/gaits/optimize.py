@@ -59,13 +59,17 @@ def problem_for(
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
     flight_degree: int = FLIGHT_DEGREE,
+    max_torque_rate: float | None = None,
+    braking_cost: float = 0.0,
 ):
     """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec), of the
     settings :class:`~planar_biped.defaults.ProblemSettings` names."""
     spec = RobotSpec.of(robot)
+    rate = None if max_torque_rate is None else float(max_torque_rate)
     settings = ProblemSettings(
-        int(degree), int(nodes), float(clearance), float(min_flight), int(flight_degree)
-    )
+        int(degree), int(nodes), float(clearance), float(min_flight), int(flight_degree),
+        rate, float(braking_cost),
+    )  # fmt: skip
     return _problem(spec, spec.load().urdf_sha256, gait, settings)
 
 
@@ -73,7 +77,9 @@ def problem_for(
 def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings):
     """Keyed on the URDF's content too: an edited URDF gets a new problem."""
     robot = spec.load()
-    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance}
+    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance,
+              "max_torque_rate": settings.max_torque_rate,
+              "braking_cost": settings.braking_cost}  # fmt: skip
     if gait == "walking":
         from planar_biped.gaits.walking import WalkingProblem
 
@@ -98,6 +104,8 @@ def optimize_gait(
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
     flight_degree: int = FLIGHT_DEGREE,
+    max_torque_rate: float | None = None,
+    braking_cost: float = 0.0,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     starts: int = 1,
@@ -107,8 +115,9 @@ def optimize_gait(
 
     ``robot`` is a URDF path, a shipped name or a :class:`RobotSpec` (URDF and mapping);
     ``c_P`` [W/(N m)^2] the motor loss coefficient; ``mu`` the friction coefficient;
-    ``degree``, ``nodes``, ``clearance`` [m], ``min_flight`` [s] and ``flight_degree`` the
-    NLP's settings (:class:`~planar_biped.defaults.ProblemSettings`);
+    ``degree``, ``nodes``, ``clearance`` [m], ``min_flight`` [s], ``flight_degree``,
+    ``max_torque_rate`` [N m/s] and ``braking_cost`` the NLP's settings
+    (:class:`~planar_biped.defaults.ProblemSettings`);
     ``warm_start`` a neighbouring solution of the same gait and robot (continuation);
     ``also_cold`` also solves from the default guess and keeps the cheaper converged gait
     (local optima). ``starts`` > 1 also solves from ``starts - 1`` seeded random initial
@@ -120,8 +129,9 @@ def optimize_gait(
     """
     if not isinstance(starts, int) or starts < 1:
         raise BadInput(f"starts must be a positive integer, got {starts!r}")
-    settings = (degree, nodes, clearance, min_flight, flight_degree)
-    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
+    settings = ProblemSettings(degree, nodes, clearance, min_flight, flight_degree,
+                               max_torque_rate, braking_cost)  # fmt: skip
+    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, settings)
     tried = [_first_start(problem, solve, gait, speed, warm_start, also_cold)]
     tried += [_random_start(problem, solve, speed, k, seed) for k in range(1, starts)]
     return best_of_starts(gait, speed, tried, unsampled, seed)
@@ -140,6 +150,8 @@ def optimize_start(
     clearance: float = SWING_CLEARANCE,
     min_flight: float = MIN_FLIGHT,
     flight_degree: int = FLIGHT_DEGREE,
+    max_torque_rate: float | None = None,
+    braking_cost: float = 0.0,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     seed: int = 0,
@@ -149,14 +161,37 @@ def optimize_start(
     ``start`` k > 0 the k-th seeded random start. Returns its gait (None: no point to
     sample) and the reasons of the points that gave none; :func:`best_of_starts` of a
     point's starts is :func:`optimize_gait`'s result."""
-    settings = (degree, nodes, clearance, min_flight, flight_degree)
-    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, *settings)
+    settings = ProblemSettings(degree, nodes, clearance, min_flight, flight_degree,
+                               max_torque_rate, braking_cost)  # fmt: skip
+    problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, settings)
     if start == 0:
         return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
     return _random_start(problem, solve, speed, start, seed), unsampled
 
 
-def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight, flight_degree):
+def check_settings(settings: ProblemSettings) -> None:
+    """One-line BadInput for settings the NLP cannot take (naming the setting)."""
+    s = settings
+    if not (math.isfinite(s.clearance) and s.clearance >= 0):
+        raise BadInput(f"clearance must be a non-negative length [m], got {s.clearance!r}")
+    if not (math.isfinite(s.min_flight) and s.min_flight > 0):
+        raise BadInput(f"min_flight must be a positive duration [s], got {s.min_flight!r}")
+    for name, value, lowest in (
+        ("degree", s.degree, MIN_DEGREE),
+        ("flight_degree", s.flight_degree, MIN_FLIGHT_DEGREE),
+    ):
+        if not isinstance(value, int) or value < lowest:
+            raise BadInput(f"{name} must be an integer of at least {lowest}, got {value!r}")
+    rate = s.max_torque_rate
+    finite = isinstance(rate, int | float) and math.isfinite(rate)
+    if rate is not None and not (finite and rate > 0):
+        raise BadInput(f"max_torque_rate must be a positive rate [N m/s] or None, got {rate!r}")
+    k = s.braking_cost
+    if not (isinstance(k, int | float) and math.isfinite(k) and k >= 0):
+        raise BadInput(f"braking_cost must be a non-negative number, got {k!r}")
+
+
+def _search(gait, speed, robot, c_P, mu, settings: ProblemSettings):
     """The inputs checked (one-line BadInput), then (problem, solve, unsampled): the gait's
     NLP, one sampled solve of it (:func:`_attempt`) and the reasons of the solver points
     that gave no gait to sample."""
@@ -164,19 +199,9 @@ def _search(gait, speed, robot, c_P, mu, degree, nodes, clearance, min_flight, f
         raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
     check_inputs(speed, c_P, mu)
     spec = RobotSpec.of(robot)
-    if not (math.isfinite(clearance) and clearance >= 0):
-        raise BadInput(f"clearance must be a non-negative length [m], got {clearance!r}")
-    if not (math.isfinite(min_flight) and min_flight > 0):
-        raise BadInput(f"min_flight must be a positive duration [s], got {min_flight!r}")
-    for name, value, lowest in (
-        ("degree", degree, MIN_DEGREE),
-        ("flight_degree", flight_degree, MIN_FLIGHT_DEGREE),
-    ):
-        if not isinstance(value, int) or value < lowest:
-            raise BadInput(f"{name} must be an integer of at least {lowest}, got {value!r}")
+    check_settings(settings)
     # a clear error for a bad URDF first
-    flight = {"min_flight": min_flight, "flight_degree": flight_degree}
-    problem = problem_for(spec, gait, degree, nodes, clearance=clearance, **flight)
+    problem = problem_for(spec, gait, **dataclasses.asdict(settings))
     unsampled: list[str] = []
     solve = functools.partial(
         _attempt, problem.optimize, unsampled, c_P=c_P, mu=mu, urdf_given=spec.urdf
@@ -290,4 +315,11 @@ def _from_anchor(problem, anchor: float, speed: float, solve) -> Gait | None:
     return current
 
 
-__all__ = ["best_of_starts", "check_inputs", "optimize_gait", "optimize_start", "problem_for"]
+__all__ = [
+    "best_of_starts",
+    "check_inputs",
+    "check_settings",
+    "optimize_gait",
+    "optimize_start",
+    "problem_for",
+]

@@ -19,7 +19,13 @@ import numpy as np
 
 from planar_biped.defaults import DEFAULT_MU, MIN_DEGREE
 from planar_biped.gait import Gait
-from planar_biped.gaits.limits import LIMIT_TOLERANCE, ImposedLimits, LimitRows, Limits
+from planar_biped.gaits.limits import (
+    LIMIT_TOLERANCE,
+    ImposedLimits,
+    LimitRows,
+    Limits,
+    rate_checks,
+)
 from planar_biped.gaits.stance import end_kernel, stance_kernel
 from planar_biped.hzd.bezier import bezier, fit_bezier
 from planar_biped.hzd.quadrature import gauss_legendre
@@ -63,9 +69,12 @@ class GaitProblem:
         degree: int,
         nodes: int,
         functions: RobotFunctions | None,
+        max_torque_rate: float | None = None,
+        braking_cost: float = 0.0,
     ) -> None:
         """The stance-phase parts both gaits share: the zero dynamics, the quadrature and the
-        stance kernels."""
+        stance kernels; ``max_torque_rate`` [N m/s] and ``braking_cost`` as in
+        :class:`~planar_biped.defaults.ProblemSettings`."""
         if degree < MIN_DEGREE:
             raise ValueError(f"stance Bézier degree must be at least {MIN_DEGREE}, got {degree}")
         self.robot = robot
@@ -74,7 +83,9 @@ class GaitProblem:
         self.zd = StanceZeroDynamics(self.functions, degree)
         self.quadrature = gauss_legendre(nodes)
         self.units = Scales.of(robot)  # the NLP's rows and variables in the robot's units
-        self.kernel = stance_kernel(self.zd)
+        self.max_torque_rate = max_torque_rate
+        self.braking_cost = float(braking_cost)
+        self.kernel = stance_kernel(self.zd, self.braking_cost)
         self.end_kernel = end_kernel(self.zd)
         # [rad] theta of the standing pose: the stance leg's angle from the vertical is
         # theta - theta_standing (0 for a URDF standing at q = 0)
@@ -123,13 +134,20 @@ class GaitProblem:
     def sample(self, orbit: Any, solution: Solution, **options: Any) -> Gait:
         raise NotImplementedError
 
-    def discretization(self) -> dict[str, int]:
-        """What a gait file records of the discretization (Bézier degree, quadrature nodes)."""
-        return {
+    def discretization(self) -> dict[str, Any]:
+        """What a gait file records of the discretization (Bézier degree, quadrature nodes)
+        and design bounds; the torque rate bound and the braking cost only when set (a file
+        without them has the paper's problem)."""
+        recorded: dict[str, Any] = {
             "degree": self.degree,
             "nodes": self.quadrature.size,
             "clearance": self.swing_clearance,
         }
+        if self.max_torque_rate is not None:
+            recorded["max_torque_rate"] = self.max_torque_rate
+        if self.braking_cost:
+            recorded["braking_cost"] = self.braking_cost
+        return recorded
 
     def output_values(
         self, x: np.ndarray, speed: float, c_P: float = 0.0, mu: float = DEFAULT_MU
@@ -229,11 +247,27 @@ class GaitProblem:
         return gait
 
     def _effort_overshoot(self, gait: Gait) -> float:
-        """The largest dense torque over its effort limit, hips and knees (<= 1: within)."""
+        """The largest dense torque over its effort limit, hips and knees, and with a torque
+        rate bound the largest dense rate over it (<= 1: within)."""
         efforts = self.robot.effort_limits
         hips = [leg.hip_index - 3 for leg in self.robot.legs]
         knees = [leg.knee_index - 3 for leg in self.robot.legs]
+        rate = 0.0
+        if self.max_torque_rate is not None:
+            rate = gait.solver["torque_rate_max"] / self.max_torque_rate
         return max(
             gait.metrics["u_max_hip"] / float(efforts[hips].min()),
             gait.metrics["u_max_knee"] / float(efforts[knees].min()),
+            rate,
         )
+
+    def rate_record(self, gait: Gait, parts: list) -> Gait:
+        """With a torque rate bound: the dense samples' largest rate [N m/s] in the gait's
+        ``solver`` record (``torque_rate_max``) and, beyond the bound, a reason that makes
+        it unconverged (:func:`~planar_biped.gaits.limits.rate_checks`)."""
+        if self.max_torque_rate is None:
+            return gait
+        peak, reasons = rate_checks(parts, self.max_torque_rate)
+        solver = {**gait.solver, "torque_rate_max": peak}
+        solver["reasons"] = list(solver.get("reasons", [])) + reasons
+        return dataclasses.replace(gait, solver=solver, converged=gait.converged and not reasons)

@@ -89,18 +89,21 @@ class RunningProblem(GaitProblem):
         clearance: float = SWING_CLEARANCE,
         min_flight: float = MIN_FLIGHT,
         functions: RobotFunctions | None = None,
+        max_torque_rate: float | None = None,
+        braking_cost: float = 0.0,
     ) -> None:
         if flight_degree < MIN_FLIGHT_DEGREE:
             raise ValueError(
                 f"flight Bézier degree must be at least {MIN_FLIGHT_DEGREE}, got {flight_degree}"
             )
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
+        bounds = {"max_torque_rate": max_torque_rate, "braking_cost": braking_cost}
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, **bounds)
         self.flight_degree = flight_degree
         self.swing_clearance = clearance  # [m]
         self.min_flight = min_flight  # [s]
         self.fz = FlightZeroDynamics(self.functions, flight_degree)
         self.flight_quadrature = gauss_legendre(flight_nodes)
-        self.flight_kernel = flight_kernel(self.fz)
+        self.flight_kernel = flight_kernel(self.fz, self.braking_cost)
         self.touchdown_kernel = touchdown_kernel(self.functions, self.zd)
         self._build()
 
@@ -139,8 +142,9 @@ class RunningProblem(GaitProblem):
             nlp, zd, self.kernel, Q, sigma, **where, c_P=c_P, mu=mu, height=self.swing_clearance
         )
         stance = stance_terms(
-            nlp, zd, Q, nodes, L_plus**2, sigma, ends=ends, mu=mu, lift_off=True, limits=limits
-        )
+            nlp, zd, Q, nodes, L_plus**2, sigma, ends=ends, mu=mu, lift_off=True, limits=limits,
+            max_torque_rate=self.max_torque_rate,
+        )  # fmt: skip
         scale = robot.mass * robot.segment_lengths()[0][0] ** 2  # [kg m^2]
         nlp.constrain(
             "periodic orbit (L-)^2 = (L+)^2 + 2 int kappa2/kappa1",
@@ -198,7 +202,7 @@ class RunningProblem(GaitProblem):
         where = {"alpha_f": alpha_f, "T_f": T_f, "q_lo": q_lo, "com_lo": com_lo,
                  "vcom_lo": vcom_lo, "L_com": L_com, "c_P": c_P, "limits": limits}  # fmt: skip
         terms = flight_terms(nlp, self.fz, self.flight_kernel, self.flight_quadrature, sigma_f,
-                             **where)  # fmt: skip
+                             **where, max_torque_rate=self.max_torque_rate)  # fmt: skip
         return {"terms": terms, "alpha_flight": alpha_f, "L_com": L_com}
 
     def _touchdown_rows(self, nlp: NLP, limits: Limits, flight: dict, alpha_0, th_p, mu):
@@ -365,7 +369,7 @@ class RunningProblem(GaitProblem):
                 f"the flight phase is at its lower bound ({self.min_flight} s): the optimal "
                 "run at this speed would rather not leave the ground"
             )
-        return assemble(
+        gait = assemble(
             "running",
             self,
             orbit,
@@ -380,3 +384,4 @@ class RunningProblem(GaitProblem):
             cot_quadrature=cot_quadrature,
             notes=notes,
         )
+        return self.rate_record(gait, parts)

@@ -31,7 +31,12 @@ import numpy as np
 
 from planar_biped.defaults import MIN_THETA_DOT
 from planar_biped.errors import OptimizationFailed
-from planar_biped.gaits.limits import Limits, constrain_efforts, limit_checks
+from planar_biped.gaits.limits import (
+    Limits,
+    constrain_efforts,
+    constrain_torque_rates,
+    limit_checks,
+)
 from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.clock import PhaseClock, phase_clock
 from planar_biped.hzd.quadrature import Quadrature
@@ -96,18 +101,22 @@ KERNEL_ROWS = [
     "theta_dot > 0",
     "kappa1 > 0",
 ]
+BRAKING_ROWS = ["slack >= braking_cost x braking power"] * 4
 # the kernel's terms: kappa2/kappa1, 1/theta_dot, theta_dot, u (4), electric and mechanical
 # energy per unit theta (4 + 4)
 RATIO, INVERSE_RATE, RATE, TORQUE, ENERGY, MECH = 0, 1, 2, slice(3, 7), slice(7, 11), slice(11, 15)
 
 
-def stance_kernel(zd: StanceZeroDynamics) -> NodeKernel:
+def stance_kernel(zd: StanceZeroDynamics, braking: float = 0.0) -> NodeKernel:
     """The stance phase at one quadrature node as a kernel K(u, p) (nlp.kernel_form).
 
     u = (theta, span, qb (4), dqb/ds (4), d2qb/ds2 (4), L^2, sigma (4)) [rad, kg^2 m^4/s^2,
     J/rad], p = (c_P, mu, clearance there [m]). Rows, in the robot's units: F_z >= 0,
     |F_x| <= mu F_z, the swing foot above the clearance, sigma >= the electric energy rate
-    (eq. 6), theta_dot > MIN_THETA_DOT, kappa1 > 0. Terms: see :data:`RATIO` ... :data:`MECH`.
+    (eq. 6), theta_dot > MIN_THETA_DOT, kappa1 > 0; with a ``braking`` cost k > 0 also
+    sigma >= -k x the electric energy rate (:data:`BRAKING_ROWS`), so that sigma is
+    max(P, 0) + k max(-P, 0) per unit theta at the optimum, exactly (an epigraph of two
+    rows). Terms: see :data:`RATIO` ... :data:`MECH`.
     """
     robot = zd.robot
     weight = robot.mass * robot.gravity_acceleration
@@ -132,10 +141,14 @@ def stance_kernel(zd: StanceZeroDynamics) -> NodeKernel:
         (th_dot**2 - min_rate**2) / units.rate**2,
         (1 / o["kappa1"]) / units.inertia,
     )
+    names = list(KERNEL_ROWS)
+    if braking > 0:
+        rows = ca.vertcat(rows, (sigma + braking * energy) / units.energy)
+        names += BRAKING_ROWS
     terms = ca.vertcat(o["kappa2"] / o["kappa1"], 1 / th_dot, th_dot, u, energy, mech)
-    n = len(KERNEL_ROWS)
+    n = len(names)
     return NodeKernel.of(
-        "stance_node", u_in, p, rows, terms, KERNEL_ROWS, np.zeros(n), np.full(n, np.inf)
+        "stance_node", u_in, p, rows, terms, names, np.zeros(n), np.full(n, np.inf)
     )
 
 
@@ -232,12 +245,15 @@ def stance_terms(
     mu: ca.SX,
     lift_off: bool,
     limits: Limits | None = None,
+    max_torque_rate: float | None = None,
 ) -> StanceTerms:
     """The stance's rows besides the nodes' own: L^2 at the nodes tied to eq. (5) (L+^2
     ``L2_plus`` [kg^2 m^4/s^2]), the ends' ground force and effort constraints (``ends``:
     (0, :func:`stance_end` there), (1, ...); with ``lift_off``, F = 0 at theta-: running),
     and the nodes' effort limits on the kernel's torques (into ``limits``: the NLP or a
-    :class:`~planar_biped.gaits.limits.LimitRows`; None: not imposed, only checked densely).
+    :class:`~planar_biped.gaits.limits.LimitRows`; None: not imposed, only checked densely),
+    with ``max_torque_rate`` [N m/s] also the torque rate between neighbouring nodes and
+    ends (:func:`~planar_biped.gaits.limits.constrain_torque_rates`).
     Returns the stance's time [s], work [J] and rates."""
     robot = zd.robot
     span = nodes.span
@@ -247,6 +263,8 @@ def stance_terms(
         for t in nodes.terms:
             constrain_efforts(limits, robot, t[TORQUE])
     L2_ends = (L2_plus, L2_plus + 2 * nodes.integral)
+    if limits is not None and max_torque_rate is not None:
+        _stance_rates(limits, Q, nodes, ends, L2_ends, max_torque_rate)
     _stance_ends(nlp, robot, [(s, o, L2) for (s, o), L2 in zip(ends, L2_ends, strict=True)],
                  mu, lift_off, limits)  # fmt: skip
     duration = span * ca.dot(ca.DM(Q.weights), ca.vertcat(*[t[INVERSE_RATE] for t in nodes.terms]))
@@ -258,6 +276,24 @@ def stance_terms(
         ca.horzcat(*[t[MECH] for t in nodes.terms]),
         ca.horzcat(*[t[ENERGY] for t in nodes.terms]),
     )
+
+
+def _stance_rates(limits: Limits, Q: Quadrature, nodes: StanceNodes, ends, L2_ends, rate) -> None:
+    """|du/dt| <= ``rate`` [N m/s] between neighbouring points of the stance: its ends (s = 0,
+    1) and the quadrature nodes, the time between two points by the trapezoid rule of
+    dt = span / theta_dot ds."""
+    s = [0.0, *(float(x) for x in Q.nodes), 1.0]
+    (_, start), (_, end) = ends
+    torques, inverse = [], []
+    for o, L2 in ((start, L2_ends[0]), (end, L2_ends[1])):
+        th_dot = o["kappa1"] * ca.sqrt(ca.fmax(L2, 0))
+        torques.append(o["u_g"] + th_dot**2 * o["u_v"])
+        inverse.append(1 / th_dot)
+    torques[1:1] = [t[TORQUE] for t in nodes.terms]
+    inverse[1:1] = [t[INVERSE_RATE] for t in nodes.terms]
+    steps = [nodes.span * (s[k + 1] - s[k]) * (inverse[k] + inverse[k + 1]) / 2
+             for k in range(len(s) - 1)]  # fmt: skip
+    constrain_torque_rates(limits, torques, steps, rate)
 
 
 # ---- sampling side ----------------------------------------------------------------

@@ -78,8 +78,11 @@ class WalkingProblem(GaitProblem):
         nodes: int = DEFAULT_NODES,
         clearance: float = SWING_CLEARANCE,
         functions: RobotFunctions | None = None,
+        max_torque_rate: float | None = None,
+        braking_cost: float = 0.0,
     ) -> None:
-        super().__init__(robot, degree=degree, nodes=nodes, functions=functions)
+        bounds = {"max_torque_rate": max_torque_rate, "braking_cost": braking_cost}
+        super().__init__(robot, degree=degree, nodes=nodes, functions=functions, **bounds)
         self.swing_clearance = clearance  # [m]
         self.impact_kernel = impact_kernel(self.functions, self.zd)
         self._build()
@@ -103,7 +106,7 @@ class WalkingProblem(GaitProblem):
         L2_minus = 2 * nodes.integral / (1 - delta**2)  # the closed-form periodic orbit
         stance = stance_terms(
             nlp, zd, Q, nodes, delta**2 * L2_minus, sigma, ends=step["ends"], mu=mu,
-            lift_off=False, limits=limits,
+            lift_off=False, limits=limits, max_torque_rate=self.max_torque_rate,
         )  # fmt: skip
         # an expression, not running's bounded variable: walking's starts never take it
         # through zero, and as a variable the default sweep's walking took 6 % more iterations
@@ -284,7 +287,7 @@ class WalkingProblem(GaitProblem):
         reasons += stance_checks(dense, robot, mu, lift_off=False)
         trajectory = file_trajectory(robot, args, clock, duration)
         cot_quadrature = self.output_values(solution.x, speed, c_P, mu)["cot"]
-        return assemble(
+        gait = assemble(
             "walking",
             self,
             orbit,
@@ -298,3 +301,4 @@ class WalkingProblem(GaitProblem):
             trajectory=trajectory,
             cot_quadrature=cot_quadrature,
         )
+        return self.rate_record(gait, parts)

@@ -112,14 +112,27 @@ def unconverged_name(name: str) -> str:
     return name.removesuffix(".json") + ".unconverged.json"
 
 
+# settings whose absence from a file means their default (the paper's problem), not "unknown"
+UNSET = {"max_torque_rate": None, "braking_cost": 0.0}
+
+
+def _number(value) -> float:
+    """A recorded setting as a number: None (no torque rate bound) is infinite."""
+    return math.inf if value is None else float(value)
+
+
 def _setting_of(path: Path) -> tuple[str, float, float, dict] | None:
     """(URDF sha256, c_P, mu, the NLP settings it records) of a sweep.json or gait file, None
     if it is unreadable. A gait file's settings are those of its gait's NLP (walking: no
-    ``min_flight``); files older than a setting do not record it."""
+    ``min_flight``); files older than a setting do not record it (the torque rate bound and
+    the braking cost: a file without them has none)."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         recorded = doc.get("settings") or doc.get("parameters") or {}
-        settings = {k: float(recorded[k]) for k in nlp_fields(doc.get("gait")) if k in recorded}
+        fields = nlp_fields(doc.get("gait"))
+        settings = {
+            k: _number(recorded.get(k, UNSET.get(k))) for k in fields if k in recorded or k in UNSET
+        }
         return (str(doc["robot"]["urdf_sha256"]), float(doc["c_P"]), float(doc["mu"]), settings)
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
@@ -128,7 +141,7 @@ def _setting_of(path: Path) -> tuple[str, float, float, dict] | None:
 def check_folder(out: Path, robot: Robot, c_P: float, mu: float, settings: ProblemSettings) -> None:
     """BadInput when the folder holds a sweep or gaits of another robot, c_P, mu or NLP
     settings."""
-    ours = dataclasses.asdict(settings)
+    ours = {k: _number(v) for k, v in dataclasses.asdict(settings).items()}
     for path in [out / "sweep.json", *sorted((out / "gaits").glob("*.json"))]:
         theirs = _setting_of(path) if path.is_file() else None
         if theirs is None:

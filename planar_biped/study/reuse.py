@@ -53,6 +53,8 @@ def settings_of(gait: Gait) -> ProblemSettings:
         float(p.get("clearance", -1.0)),  # files before the zero-slope clearance: recompute
         float(p.get("min_flight", DEFAULT_SETTINGS.min_flight)),
         int(p.get("flight_degree", DEFAULT_SETTINGS.flight_degree)),
+        None if p.get("max_torque_rate") is None else float(p["max_torque_rate"]),
+        float(p.get("braking_cost", 0.0)),
     )
 
 
