@@ -255,6 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
     _gait_commands(add)
     _study_commands(add)
     _sim_commands(add)
+    from planar_biped.cli import validate_command  # validate, robustness: MuJoCo
+
+    validate_command.add_parsers(add)
     return parser
 
 

@@ -6,10 +6,12 @@ and a validation without it raises :class:`MujocoMissing` (one line, naming the 
 - :func:`validate_gait` runs a gait file in MuJoCo (model from its own URDF text, checked
   against Pinocchio) and returns a :class:`ValidationReport`;
 - :func:`converge` reruns it at a stiffer contact and reports the change;
-- :func:`robustness` sweeps torque delay, pushes, trunk-mass error and epsilon.
+- :func:`run_robustness` sweeps torque delay, pushes, trunk-mass error, sensor noise and
+  epsilon (resumable, on worker processes or Dask).
 """
 
 from planar_biped.validate.api import ConvergenceReport, converge, validate_gait
+from planar_biped.validate.campaign import RobustnessReport, run_robustness
 from planar_biped.validate.engine import ModelMismatch, MujocoMissing, require_mujoco
 from planar_biped.validate.model import ContactSettings
 from planar_biped.validate.report import ValidationReport
@@ -21,8 +23,10 @@ __all__ = [
     "ModelMismatch",
     "MujocoMissing",
     "Push",
+    "RobustnessReport",
     "ValidationReport",
     "converge",
     "require_mujoco",
+    "run_robustness",
     "validate_gait",
 ]

@@ -7,6 +7,7 @@ nominal dynamics (:mod:`.control`, :mod:`.run`) from the file's post-impact stat
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -23,7 +24,8 @@ from planar_biped.validate.report import ValidationReport
 from planar_biped.validate.run import MujocoLoop, Push
 
 DEFAULT_EPSILON = 0.05  # [s] the PD's time constant (K_p = 1/eps^2, K_d = 2/eps)
-STIFF = ContactSettings(timestep=5e-5, solref=2e-4)  # the convergence check's setting
+MAX_STEPS = 10_000  # a stated bound on --steps
+STIFF = ContactSettings(timestep=5e-5, solref=1.25e-4)  # 4x finer and stiffer: --converge
 
 
 def _urdf_text(gait: Gait, robot: Robot) -> str:
@@ -31,9 +33,11 @@ def _urdf_text(gait: Gait, robot: Robot) -> str:
     return text if text else robot.urdf_path.read_text(encoding="utf-8")
 
 
-def _check_options(steps: int, contact: ContactSettings, delay: float, epsilon: float) -> None:
-    if steps < 1:
-        raise BadInput(f"--steps must be at least 1, got {steps}")
+def _check_options(
+    steps: int, contact: ContactSettings, delay: float, epsilon: float, noise: tuple
+) -> None:
+    if not 1 <= steps <= MAX_STEPS:
+        raise BadInput(f"--steps must be between 1 and {MAX_STEPS}, got {steps}")
     if not contact.timestep > 0 or not contact.solref >= 2 * contact.timestep:
         raise BadInput(
             f"contact: timestep {contact.timestep:g} s must be > 0 and solref "
@@ -43,37 +47,48 @@ def _check_options(steps: int, contact: ContactSettings, delay: float, epsilon: 
         raise BadInput(f"--delay must be >= 0 s, got {delay:g}")
     if not epsilon > 0:
         raise BadInput(f"--epsilon must be > 0 s, got {epsilon:g}")
+    if len(noise) != 2 or not all(0 <= x < math.inf for x in noise):
+        raise BadInput(f"--noise must be two standard deviations >= 0, got {noise}")
+    imp = tuple(contact.solimp)
+    if len(imp) != 5 or not (0 < imp[0] < 1 and 0 < imp[1] < 1 and 0 < imp[2] < math.inf):
+        raise BadInput(
+            f"--solimp must be 5 numbers d0,d_width,width,midpoint,power with d0 and d_width "
+            f"in (0, 1) and width > 0 [m], got {','.join(f'{x:g}' for x in imp)}"
+        )
 
 
 def validate_gait(
     gait: Gait,
     *,
     steps: int = 20,
-    timestep: float = 2e-4,
-    solref: float = 2e-3,
     contact: ContactSettings | None = None,
     delay: float = 0.0,
     push: Push | None = None,
     mass_scale: float = 1.0,
     segment_mass: dict[str, float] | None = None,
+    noise: tuple[float, float] = (0.0, 0.0),
     epsilon: float = DEFAULT_EPSILON,
     robot: Robot | None = None,
     trace: bool = False,
+    seed: int = 0,
 ) -> ValidationReport:
     """Run ``gait`` in MuJoCo for ``steps`` steps and report against the file.
 
-    ``timestep`` [s] and ``solref`` (contact time constant [s], damping ratio 1) set the
-    contact unless ``contact`` gives all settings; mu is the gait's. Plant errors:
+    ``contact``: timestep [s], solref (contact time constant [s], damping ratio), solimp
+    (default :class:`ContactSettings`: 2e-4 s, solref 5e-4 s, which put the 2 m/s gaits'
+    period within 1 % of the file's); mu is the gait's. Plant errors:
     ``delay`` [s] on the torques, ``push`` (impulse at mid-stance of a step),
     ``mass_scale`` on the URDF's root link (trunk) mass and inertia, ``segment_mass`` other
-    links' factors by name. ``epsilon`` [s] the controller's time constant. Raises
+    links' factors by name, ``noise`` the standard deviations of Gaussian sensor noise on
+    q [m, rad] and v [m/s, rad/s] (seeded by ``seed``). ``epsilon`` [s] the controller's
+    time constant. Raises
     :class:`~planar_biped.validate.engine.MujocoMissing` without mujoco and
     :class:`~planar_biped.validate.engine.ModelMismatch` if the nominal model disagrees with
     Pinocchio.
     """
-    contact = contact or ContactSettings(timestep=timestep, solref=solref)
+    contact = contact or ContactSettings()
     contact = replace(contact, mu=gait.mu if contact.mu is None else contact.mu)
-    _check_options(steps, contact, delay, epsilon)
+    _check_options(steps, contact, delay, epsilon, tuple(noise))
     robot = robot or robot_of(gait)
     text = _urdf_text(gait, robot)
     nominal = build_biped(text, robot, contact)
@@ -92,6 +107,8 @@ def validate_gait(
         c_P=gait.c_P,
         delay=delay,
         push=push,
+        noise=noise,
+        seed=seed,
         trace_every=max(1, round(1e-3 / contact.timestep)) if trace else 0,
     )
     q0, v0 = np.array(gait.trajectory.q[0]), np.array(gait.trajectory.v[0])
@@ -108,6 +125,7 @@ def validate_gait(
             "delay": delay,
             "push": None if push is None else vars(push),
             "mass_scale": scales,
+            "noise": list(noise),
             "epsilon": epsilon,
         },
         model_check=checked.to_dict(),
@@ -166,8 +184,8 @@ def converge(
     stiff: ContactSettings = STIFF,
     **options: Any,
 ) -> ConvergenceReport:
-    """:func:`validate_gait` at ``default`` (2e-4 s, solref 2e-3 s) and at ``stiff``
-    (5e-5 s, solref 2e-4 s), with the same other ``options``."""
+    """:func:`validate_gait` at ``default`` (2e-4 s, solref 5e-4 s) and at ``stiff``
+    (5e-5 s, solref 1.25e-4 s), with the same other ``options``."""
     default = default or ContactSettings()
     a = validate_gait(gait, steps=steps, contact=default, **options)
     b = validate_gait(gait, steps=steps, contact=stiff, **options)

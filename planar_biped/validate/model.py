@@ -35,7 +35,7 @@ class ContactSettings:
     ``mu`` the Coulomb friction coefficient (None: the gait's); elliptic cone, condim 3."""
 
     timestep: float = 2e-4
-    solref: float = 2e-3
+    solref: float = 5e-4
     damping: float = 1.0
     solimp: tuple[float, ...] = (0.9, 0.95, 0.001, 0.5, 2.0)
     radius: float = 1e-3

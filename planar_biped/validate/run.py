@@ -13,7 +13,9 @@ Events, judged on the measured state each time step (timestep dt [s]):
 Perturbations of the plant only (the controller keeps the nominal model): a torque delay
 (the plant gets the torque computed ``delay`` [s] before), a push (a horizontal force
 impulse [N s] on the trunk's centre of mass, spread over ``duration`` [s], from mid-stance
-s = 0.5 of a given step), and mass errors (a :class:`MujocoBiped` built with ``mass_scale``).
+s = 0.5 of a given step), and mass errors (a :class:`MujocoBiped` built with ``mass_scale``);
+and sensor noise on the state the controller sees (its phase and the lift-off it predicts
+use that measured state; touchdown, the feet and the step's figures the true one).
 Contact forces are MuJoCo's (``mj_contactForce``), in the world frame, averaged over 1 ms
 (MuJoCo's stiff contact chatters at the micrometre level) before anything is judged.
 """
@@ -129,6 +131,8 @@ class MujocoLoop:
         c_P: float,
         delay: float = 0.0,
         push: Push | None = None,
+        noise: tuple[float, float] = (0.0, 0.0),
+        seed: int = 0,
         trace_every: int = 0,
     ) -> None:
         self.plant, self.ctrl, self.running = plant, controller, running
@@ -139,6 +143,8 @@ class MujocoLoop:
         self.effort = float(np.max(robot.effort_limits))  # [N m]
         self.leg_length = float(sum(robot.segment_lengths()[0]))
         self.delay_steps = round(delay / self.dt)
+        self.noise = (float(noise[0]), float(noise[1]))
+        self.rng = np.random.default_rng(seed)
         self.n_average = max(1, round(AVERAGE / self.dt))
         self.trace = Trace() if trace_every else None
         self.trace_every = trace_every
@@ -227,12 +233,14 @@ class MujocoLoop:
         prev = None  # (t, swing foot (x, z), predicted F_z) at the previous time step
         while len(self._steps) < steps:
             t = float(plant.data.time)
-            q, v = plant.state()
+            q_true, v_true = plant.state()
+            mujoco.mj_kinematics(plant.model, plant.data)  # the true feet at t
+            q, v = self._measured(q_true, v_true)
             flight_t = None if flight_t0 is None else t - flight_t0
             u, F, y = self._command(q, v, leg, flight_t)
-            swing = ctrl.nominal.foot_position(1 - leg)
+            swing = plant.foot_position(1 - leg)
             if acc is None:
-                acc = _Accumulator(t_start=t, x_start=float(ctrl.nominal.foot_position(leg)[0]))
+                acc = _Accumulator(t_start=t, x_start=float(plant.foot_position(leg)[0]))
             failure = self._failure(q, v, t, acc)
             if failure:
                 return self._steps, f"step {len(self._steps) + 1}: {failure}"
@@ -254,7 +262,7 @@ class MujocoLoop:
                 leg, flight_t0 = 1 - leg, None
                 acc = _Accumulator(t_start=t_td, x_start=x_td)
                 u, F, y = self._command(q, v, leg, None)
-                swing = ctrl.nominal.foot_position(1 - leg)
+                swing = plant.foot_position(1 - leg)
                 if len(self._steps) >= steps:
                     break
             if self.push and push_start is None and len(self._steps) + 1 == self.push.step:
@@ -265,7 +273,7 @@ class MujocoLoop:
             u_applied = buffer[0]
             plant.set_torques(u_applied)
             plant.data.xfrc_applied[self.trunk, 0] = self._push_force(t, push_start)
-            stance_x = float(ctrl.nominal.foot_position(leg)[0])
+            stance_x = float(plant.foot_position(leg)[0])
             mujoco.mj_step(plant.model, plant.data)
             if plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
                 return self._steps, f"step {len(self._steps) + 1}: MuJoCo's integration diverged"
@@ -274,11 +282,18 @@ class MujocoLoop:
                 ring_sum -= ring[0]
             ring.append(forces)
             ring_sum += forces
-            self._account(acc, t, u_applied, v, y, ring_sum / len(ring), stance_x)
+            self._account(acc, t, u_applied, v_true, y, ring_sum / len(ring), stance_x)
             prev = (t, swing, F[1] if F is not None else 0.0)
             if self.trace is not None and round(t / dt) % self.trace_every == 0:
-                self._record(t, q, u_applied, leg, acc.force[-1])
+                self._record(t, q_true, u_applied, leg, acc.force[-1])
         return self._steps, ""
+
+    def _measured(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state the controller sees: (q, v) plus Gaussian sensor noise of standard
+        deviations ``noise`` ([m, rad], [m/s, rad/s]) in every coordinate."""
+        if self.noise == (0.0, 0.0):
+            return q, v
+        return q + self.rng.normal(0, self.noise[0], 7), v + self.rng.normal(0, self.noise[1], 7)
 
     def _account(self, acc, t, u, v, y, force, stance_x) -> None:
         """Add the time step [t, t + dt] to the step's sums (power at its start)."""
