@@ -111,3 +111,44 @@ def clock(seconds: float) -> str:
     if s >= 3600:
         return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
     return f"{s // 60}:{s % 60:02d}"
+
+
+class Meter:
+    """The share done of one task of unknown length (a build) on stderr: a bar redrawn on a
+    terminal, a line every :attr:`every` seconds otherwise (a log), each with the time left
+    at the mean rate so far; never :attr:`every` seconds without output."""
+
+    def __init__(self, label: str, *, stream: TextIO | None = None, every: float = 1.5) -> None:
+        self.label, self.every = label, every
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.started = time.monotonic()
+        self.shown = -float("inf")  # when the last line was written
+        self.drawn = False
+
+    def update(self, done: float) -> None:
+        """``done`` in [0, 1]: redraw the bar (terminal) or write a line when one is due."""
+        now = time.monotonic()
+        if not self.tty and now - self.shown < self.every:
+            return
+        self.shown = now
+        elapsed = now - self.started
+        left = "" if done <= 0 else f", about {clock(elapsed * (1 - done) / done)} left"
+        text = f"{self.label}: {100 * done:.0f} % in {clock(elapsed)}{left}"
+        if self.tty:
+            self.stream.write(f"\r\x1b[K{text}")
+            self.drawn = True
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def sleep(self) -> None:
+        """Wait a little before the next look (0.1 s)."""
+        time.sleep(0.1)
+
+    def close(self) -> None:
+        """End the bar's line (terminal)."""
+        if self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.drawn = False

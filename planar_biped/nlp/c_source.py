@@ -185,3 +185,14 @@ def source(functions: list[ca.Function]) -> str:
             raise UnsupportedOperation(f"{f.name()} is not an SX function")
         parts.append("\n".join(_function(f)))
     return "\n".join(parts) + "\n"
+
+
+def generated(function: ca.Function) -> str:
+    """The C source of one function: :func:`source`, or CasADi's generator for a function
+    it does not write (an operation it lacks, or not an SX function)."""
+    try:
+        return source([function])
+    except UnsupportedOperation:
+        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+        generator.add(function)
+        return generator.dump()

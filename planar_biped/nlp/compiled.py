@@ -1,170 +1,81 @@
 """Compiled kernels, cached per user: C generated once, built by the system compiler, loaded.
 
-:func:`load_kernel` turns a :class:`~planar_biped.nlp.kernel_form.NodeKernel` (the stance
-zero dynamics at one node) into the same kernel evaluated by a shared library:
-:mod:`~planar_biped.nlp.c_source` writes C for its value, Jacobian and Hessian (0.45-1.2
-MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0 in 1-3 s
-(:func:`load_kernels`: a problem's kernels in parallel), and the library is kept in
-the user's cache directory (``$PLANAR_BIPED_CACHE_DIR``, else
-``$XDG_CACHE_HOME/planar_biped``, else ``~/.cache/planar_biped``) under the sha256 of the
-package and CasADi versions, the compiler flags, the generator's version and the kernel's
-value function itself (serialized; it determines the derivatives and their source). It holds
-every number of the robot (URDF masses, lengths, leg mapping), so another robot or mapping
-gets another library and an edited URDF a new one.
+:func:`load_kernels` turns :class:`~planar_biped.nlp.kernel_form.NodeKernel` objects (the
+stance zero dynamics at one node, ...) into the same kernels evaluated by shared libraries:
+:mod:`~planar_biped.nlp.c_source` writes C for each one's value, Jacobian and Hessian (0.45-1.2
+MB; one function each, called per node), ``$CC`` (default ``gcc``) builds it at -O0, and the
+library is kept in the user's cache (:mod:`~planar_biped.nlp.cache`: ``$PLANAR_BIPED_CACHE_DIR``,
+else ``$XDG_CACHE_HOME/planar_biped``, else ``~/.cache/planar_biped``) under the sha256 of the
+package and CasADi versions, the compiler flags, the generator's version and the kernel's value
+function itself (serialized; it determines the derivatives and their source). It holds every
+number of the robot (URDF masses, lengths, leg mapping), so another robot or mapping gets
+another library and an edited URDF a new one.
+
+A missing library is built in the background (:class:`~planar_biped.nlp.cache.Build`): the
+kernels are returned uncompiled at once, the same numbers bit for bit, and
+:class:`~planar_biped.nlp.program.NLP` switches to the compiled ones at its next solve once
+:func:`generation` says they are there. A process that ends normally while a build runs
+leaves it to finish (one line says so), so the next run finds the cache filled; Ctrl-C or
+SIGTERM ends it. On an empty cache ``optimize walking --speed 2`` so takes about as long as
+with uncompiled kernels, instead of the compile's time and then the solve.
 
 :func:`compiled_function` does the same for one function: the dense check's sampling functions
-(the stance's ``unit`` and ``kappas``, the flight's ``node`` and ``pitch_rate``, 500-1200
-instructions each, 0.1 s to build), evaluated at thousands of samples per gait 2-3 times
-faster than by CasADi's virtual machine and with the same numbers bit for bit.
+(the stance's ``unit`` and ``kappas``, the flight's ``node`` and ``pitch_rate``), evaluated at
+thousands of samples per gait 2-3 times faster than by CasADi's virtual machine.
 
-- Written atomically (a temporary file in the cache folder, then ``os.replace``), so parallel
-  sweep workers never see a half-written library; they may both build it, harmlessly.
-- Never trusted blindly: a library is used only when its sha256 matches the digest written
-  beside it and its value function agrees with the uncompiled kernel at a test point;
-  otherwise it is rebuilt.
-- Without a working compiler the uncompiled kernel is used, with one line on stderr.
-- ``PLANAR_BIPED_COMPILE=0`` skips compiling and the cache altogether (uncompiled kernels).
+- Never trusted blindly: a library is loaded only when its content has the sha256 its file name
+  states, and used only when its value function agrees with the uncompiled one at a test point.
+- Whatever fails (no compiler, a compiler that hangs or writes nothing, an unusable cache
+  folder, a full disk), the uncompiled kernels are used, with one line on stderr.
+- ``PLANAR_BIPED_COMPILE=0`` skips compiling and the cache altogether (uncompiled kernels);
+  ``PLANAR_BIPED_COMPILE=wait`` builds a missing library before returning (no background).
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
+import atexit
 import hashlib
 import os
-import shlex
-import subprocess
 import sys
-import tempfile
-from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from planar_biped.files import cache_dir, package_version
-from planar_biped.nlp import c_source
+from planar_biped.files import package_version
+from planar_biped.nlp import c_source, cache
 from planar_biped.nlp.kernel_form import NodeKernel
+from planar_biped.progress import Meter, clock
 
-# -O1 would evaluate CasADi's generated Hessians 3.5x faster than -O0, but takes 16 s instead of
-# 2 s to build them; c_source's code at -O0 is 2-2.5x faster than CasADi's and builds in 1-3 s
-# (at -O1 the stance node's Hessian builds in 22 s instead of 1.7 s and runs 17 % faster)
-CFLAGS = ("-shared", "-fPIC", "-O0")
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
+RATE = 12000.0  # C operations (SX instructions) gcc -O0 builds per second and CPU, about
 _noticed: set[str] = set()
+_builds: list[cache.Build] = []
+_pending: set[str] = set()  # stems being built, here or by another process
+_given_up: set[str] = set()  # stems not to build again in this process (a build failed)
+_state = {"generation": 0, "waiting": False}
+_functions: dict[ca.Function, ca.Function] = {}  # compiled_function's results
+
+
+def mode() -> str:
+    """``off`` (``PLANAR_BIPED_COMPILE=0``), ``wait`` or ``background`` (the default)."""
+    value = os.environ.get("PLANAR_BIPED_COMPILE", "1").strip().lower()
+    return "off" if value in ("0", "no", "false") else "wait" if value == "wait" else "background"
 
 
 def compiling_enabled() -> bool:
-    return os.environ.get("PLANAR_BIPED_COMPILE", "1").strip().lower() not in ("0", "no", "false")
+    return mode() != "off"
 
 
-def compiler() -> list[str]:
-    """The C compiler command (``$CC``, default gcc) and the flags of a shared library."""
-    return [*shlex.split(os.environ.get("CC") or "gcc"), *CFLAGS]
-
-
-def source(function: ca.Function) -> str:
-    """The C source of one of a kernel's functions (:mod:`planar_biped.nlp.c_source`;
-    CasADi's generator for an operation it lacks)."""
-    try:
-        return c_source.source([function])
-    except c_source.UnsupportedOperation:
-        generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-        generator.add(function)
-        return generator.dump()
-
-
-def library_path(value: ca.Function) -> Path:
-    """The cached library of a kernel's value function, or of one function (see the module
-    docstring for the key): the value, serialized, determines a kernel's derivatives and
-    their generated source."""
-    parts = [package_version(), ca.__version__, repr(CFLAGS), c_source.VERSION,
+def library_stem(value: ca.Function) -> str:
+    """The cached library's name before its content digest (see the module docstring for the
+    key): the value, serialized, determines a kernel's derivatives and their source."""
+    parts = [package_version(), ca.__version__, repr(cache.CFLAGS), c_source.VERSION,
              value.serialize()]  # fmt: skip
-    key = hashlib.sha256("\0".join(parts).encode()).hexdigest()
-    return cache_dir() / f"{value.name()}-{key[:32]}.so"
+    return f"{value.name()}-{hashlib.sha256(chr(0).join(parts).encode()).hexdigest()[:32]}"
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _write_atomically(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _cpus() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
-def _run(command: list[str]) -> OSError | None:
-    """Run the compiler; None, or its error (or its absence)."""
-    try:
-        done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    except OSError as exc:  # no such compiler
-        return OSError(str(exc))
-    if done.returncode != 0:
-        lines = done.stderr.strip().splitlines()
-        return OSError(lines[-1] if lines else f"exit {done.returncode}")
-    return None
-
-
-def _build_all(jobs: list[tuple[list[ca.Function], Path]]) -> list[OSError | None]:
-    """Build each (functions, library): every function compiled to an object of its own,
-    one compiler process per CPU at a time, the largest first, each started as soon as its
-    source is written (on 2 CPUs walking's impact Hessian, the largest, builds on one while
-    the rest build on the other); then each library's objects linked and the library
-    written atomically with its digest beside it. Per job None or the compiler's error."""
-    functions = sorted(((j, f) for j, (group, _) in enumerate(jobs) for f in group),
-                       key=lambda jf: -jf[1].n_instructions())  # fmt: skip
-    with contextlib.ExitStack() as stack:
-        pool = stack.enter_context(ThreadPoolExecutor(min(_cpus(), len(functions))))
-        folders = []
-        for _, library in jobs:
-            library.parent.mkdir(parents=True, exist_ok=True)
-            folders.append(Path(stack.enter_context(
-                tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-"))))  # fmt: skip
-        objects: list[list] = [[] for _ in jobs]
-        for j, function in functions:
-            c_file = folders[j] / f"{function.name()}.c"
-            c_file.write_text(source(function))
-            command = [*compiler(), "-c", str(c_file), "-o", str(c_file.with_suffix(".o"))]
-            objects[j].append((pool.submit(_run, command), c_file.with_suffix(".o")))
-        errors = []
-        for (_, library), folder, built in zip(jobs, folders, objects, strict=True):
-            error = next((e for e in (b.result() for b, _ in built) if e is not None), None)
-            so_file = folder / "kernel.so"
-            if error is None:
-                error = _run([*compiler(), *(str(o) for _, o in built), "-o", str(so_file)])
-            if error is None:
-                os.replace(so_file, library)
-                _write_atomically(library.with_suffix(".sha256"), _digest(library).encode())
-            errors.append(error)
-    return errors
-
-
-def _intact(library: Path) -> bool:
-    """The library and its digest are there, and they match."""
-    digest = library.with_suffix(".sha256")
-    if not (library.is_file() and digest.is_file()):
-        return False
-    return digest.read_text().strip() == _digest(library)
-
-
-def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
-    """The kernel evaluated by ``library``, or None when it is missing, altered or wrong."""
-    if not _intact(library):
-        return None
+def _load(kernel: NodeKernel, library) -> NodeKernel | None:
+    """The kernel evaluated by ``library`` (verified), or None when it is wrong."""
     name = kernel.value.name()
     try:
         functions = [ca.external(f"{name}{suffix}", str(library)) for suffix in SUFFIXES]
@@ -173,11 +84,9 @@ def _load(kernel: NodeKernel, library: Path) -> NodeKernel | None:
     return kernel.with_functions(functions) if _agrees(kernel.value, functions[0]) else None
 
 
-def _load_function(function: ca.Function, library: Path) -> ca.Function | None:
+def _load_function(function: ca.Function, library) -> ca.Function | None:
     """``function`` evaluated by ``library`` (under its input and output names), or None when
-    the library is missing, altered or wrong."""
-    if not _intact(library):
-        return None
+    the library is wrong."""
     try:
         external = ca.external(function.name(), str(library))
     except RuntimeError:
@@ -204,7 +113,7 @@ def _agrees(reference: ca.Function, compiled: ca.Function) -> bool:
 def _notice(message: str) -> None:
     if message not in _noticed:
         _noticed.add(message)
-        print(f"planar-biped: {message}", file=sys.stderr)
+        print(f"planar-biped: {message}", file=sys.stderr, flush=True)
 
 
 def load_kernel(kernel: NodeKernel) -> NodeKernel:
@@ -213,11 +122,12 @@ def load_kernel(kernel: NodeKernel) -> NodeKernel:
 
 
 def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
-    """Each kernel compiled (:func:`load_kernel`), the missing libraries built in parallel."""
+    """Each kernel compiled (:func:`load_kernel`); the missing libraries built together, in
+    the background (the kernel itself meanwhile) unless ``PLANAR_BIPED_COMPILE=wait``."""
     if not compiling_enabled():
         return list(kernels)
-    libraries = [library_path(k.value) for k in kernels]
-    loaded = _cached(kernels, libraries, _load, lambda kernel: kernel.functions)
+    stems = [library_stem(k.value) for k in kernels]
+    loaded = _cached(kernels, stems, _load, lambda kernel: kernel.functions, "kernel")
     return [got if got is not None else k for got, k in zip(loaded, kernels, strict=True)]
 
 
@@ -226,30 +136,135 @@ def load_functions(functions: list[ca.Function]) -> list[ca.Function]:
     functions of a gait's dense check (the same numbers bit for bit, 2-3 times faster)."""
     if not compiling_enabled():
         return list(functions)
-    libraries = [library_path(f) for f in functions]
-    loaded = _cached(functions, libraries, _load_function, lambda function: [function])
+    stems = [library_stem(f) for f in functions]
+    loaded = _cached(functions, stems, _load_function, lambda function: [function], "function")
     return [got if got is not None else f for got, f in zip(loaded, functions, strict=True)]
 
 
-@functools.lru_cache(maxsize=64)
 def compiled_function(function: ca.Function) -> ca.Function:
-    """:func:`load_functions` of one function, once per process."""
-    return load_functions([function])[0]
+    """:func:`load_functions` of one function, kept once it is final (compiled, or given up)."""
+    if function in _functions:
+        return _functions[function]
+    (got,) = load_functions([function])
+    if got is not function or library_stem(function) not in _pending:
+        _functions[function] = got
+    return got
 
 
-def _cached(items: list, libraries: list[Path], load, functions_of) -> list:
-    """Each item loaded from its library (``load(item, library)``, None when missing or
-    wrong); the missing ones built from ``functions_of(item)`` in parallel and loaded. None
-    where there is no working compiler or a built library fails its check (one notice)."""
-    loaded = [load(item, lib) for item, lib in zip(items, libraries, strict=True)]
-    missing = [i for i, got in enumerate(loaded) if got is None]
-    jobs = [(functions_of(items[i]), libraries[i]) for i in missing]
-    errors = _build_all(jobs) if missing else []
-    for i, error in zip(missing, errors, strict=True):
-        if error is not None:
-            _notice(f"no working C compiler ({compiler()[0]}: {error}); using uncompiled kernels")
-            continue
-        loaded[i] = load(items[i], libraries[i])
-        if loaded[i] is None:
-            _notice(f"compiled kernel {libraries[i]} failed its check; using uncompiled kernels")
+def _cached(items: list, stems: list[str], load, functions_of, kind: str) -> list:
+    """Each item loaded from its library (``load(item, library)``); the missing ones' builds
+    started (and waited for in ``wait`` mode). None where there is no library yet."""
+    loaded = [_from_cache(item, stem, load) for item, stem in zip(items, stems, strict=True)]
+    missing = [i for i, got in enumerate(loaded) if got is None and stems[i] not in _given_up]
+    new = [i for i in missing if stems[i] not in _pending]
+    if new:
+        _start([(functions_of(items[i]), stems[i]) for i in new], kind)
+    if missing and mode() == "wait":
+        wait(f"compiling {len(missing)} {kind}(s)")
+        loaded = [got if got is not None else _from_cache(item, stem, load)
+                  for got, item, stem in zip(loaded, items, stems, strict=True)]  # fmt: skip
     return loaded
+
+
+def _from_cache(item, stem: str, load):
+    library = cache.find(stem)
+    if library is None:
+        return None
+    got = load(item, library)
+    if got is None:
+        _given_up.add(stem)
+        _notice(f"compiled kernel {library} failed its check; using uncompiled kernels")
+    return got
+
+
+def _start(jobs: list[tuple[list[ca.Function], str]], kind: str) -> None:
+    """A build of ``jobs`` started, with one line saying what it builds and for how long."""
+    stems = [stem for _, stem in jobs]
+    try:
+        build = cache.Build(jobs)
+    except cache.Unusable as exc:
+        _given_up.update(stems)
+        _notice(f"{exc}; using uncompiled kernels")
+        return
+    _pending.update(stems)
+    if build.process is None:  # every one is being built by another process
+        return
+    _builds.append(build)
+    if len(_builds) == 1 and not _state.get("registered"):
+        atexit.register(_at_exit)
+        _state["registered"] = True
+    weight = sum(build.weights.values())
+    names = ", ".join(stem.rsplit("-", 1)[0] for stem in build.stems)
+    where = "" if mode() == "wait" else " in the background (uncompiled meanwhile)"
+    print(f"planar-biped: compiling {len(build.stems)} {kind}(s) ({names}; {len(build.weights)} "
+          f"C functions, {weight / 1e3:.0f}k operations) into {build.folder.parent}{where}, "
+          f"about {clock(_estimate(weight))}; once per robot and setting", file=sys.stderr,
+          flush=True)  # fmt: skip
+
+
+def _estimate(weight: float) -> float:
+    """[s] gcc's time for ``weight`` operations on this process's CPUs (about)."""
+    return weight / (RATE * min(cache._cpus(), 2))
+
+
+def generation() -> int:
+    """A number that changes when a build of this process (or one it waits on) has ended and
+    its libraries are in the cache: a caller holding uncompiled kernels loads them again."""
+    for build in [b for b in _builds if b.done()]:
+        _builds.remove(build)
+        error = build.error()
+        _pending.difference_update(build.stems)
+        if error is not None:
+            _given_up.update(build.stems)
+            _notice(f"{error}; using uncompiled kernels")
+        else:
+            _state["generation"] += 1
+    own = {stem for b in _builds for stem in b.stems}
+    for stem in [s for s in _pending if s not in own]:  # another process builds it
+        if cache.find(stem) is not None:
+            _pending.discard(stem)
+            _state["generation"] += 1
+        elif not cache.building(stem):
+            _pending.discard(stem)
+            _given_up.add(stem)
+    return _state["generation"]
+
+
+def wait(label: str, *, others: bool = True) -> None:
+    """Wait for this process's builds (and, with ``others``, those of other processes it
+    waits on), a progress line every 1.5 s (redrawn on a terminal)."""
+    meter = Meter(f"planar-biped: {label}")
+    try:
+        while True:
+            generation()
+            if not (_pending if others else _builds):
+                break
+            fractions = [b.fraction() for b in _builds]
+            meter.update(sum(fractions) / len(fractions) if fractions else 0.0)
+            meter.sleep()
+    except BaseException:
+        cache.stop_all()
+        raise
+    finally:
+        meter.close()
+
+
+def _at_exit() -> None:
+    """At the end of the process: the running builds waited for (``wait`` mode), ended
+    (after a Ctrl-C) or left to finish on their own for later runs (one line)."""
+    generation()
+    if not _builds:
+        return
+    if cache.INTERRUPTED:
+        cache.stop_all()
+    elif mode() == "wait":
+        try:
+            wait("finishing the compiled kernels", others=False)
+        except KeyboardInterrupt:
+            pass
+    else:
+        for build in _builds:
+            build.detach()
+        pids = ", ".join(str(b.process.pid) for b in _builds if b.process is not None)
+        print(f"planar-biped: the compiled kernels are finished in the background (pid {pids});"
+              " later runs use them", file=sys.stderr, flush=True)  # fmt: skip

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planar_biped.nlp import ipopt
+from planar_biped.nlp import compiled, ipopt
 from planar_biped.nlp.ipopt import COLD, GUESS, WARM, Solution
 from planar_biped.nlp.kernel_form import KernelCall, NodeKernel, groups, kernel_derivatives
 from planar_biped.nlp.stall_watch import StallWatch
@@ -60,6 +60,8 @@ class NLP:
         self._calls: list[KernelCall] = []
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
         self._kernel_built: tuple[dict, dict] | None = None  # the problem and derivatives
+        self._generation = -1  # compiled.generation() when the kernels were loaded
+        self._uncompiled = False  # some of them were not compiled (yet)
         self._expanded: list[ca.SX] = []  # the kernel calls' terms, expanded (:meth:`inline`)
         self._targets: tuple[int, ca.Function] | None = None  # (ties, their function)
         self.kernel_loader = kernel_loader
@@ -267,13 +269,23 @@ class NLP:
     def _kernel_problem(self) -> tuple[dict, dict]:
         """The problem and its chain-rule derivative functions (built once)."""
         if self._kernel_built is None:
+            self._generation = compiled.generation()
             kernels = {c.kernel.name: c.kernel for c in self._calls}
             loaded = dict(zip(kernels, self.kernel_loader(list(kernels.values())), strict=True))
+            self._uncompiled = any(loaded[name] is kernel for name, kernel in kernels.items())
             problem, options = kernel_derivatives(
                 self.x, self.p, self._objective, ca.vertcat(*self._g), self._calls, loaded
             )
             self._kernel_built = (problem, options)
         return self._kernel_built
+
+    def _load_compiled(self) -> None:
+        """Once a background build has put kernels into the cache, the problem and solvers
+        are made again from them (the same numbers bit for bit, faster)."""
+        built = self._kernel_built is not None and self.kernel_loader is not uncompiled
+        if built and self._uncompiled and compiled.generation() != self._generation:
+            self._kernel_built = None
+            self._solvers.clear()
 
     def _solver_for(self, kind: str, max_iterations: int | None) -> ca.Function:
         key = (kind, max_iterations)
@@ -299,6 +311,7 @@ class NLP:
         not a solution's point (IPOPT's :data:`GUESS` options instead of :data:`COLD`)."""
         if not hasattr(self, "_solvers"):
             self.build()
+        self._load_compiled()
         p = np.array([params[n] for n in self._param_names], dtype=float)
         x0 = np.clip(guess, self._x_lo, self._x_hi)
         args = {"x0": x0, "p": p, "lbx": self._x_lo, "ubx": self._x_hi, "lbg": self._g_lo,

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from planar_biped.nlp import c_source, compiled
+from planar_biped.nlp import c_source, cache
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
 
@@ -20,7 +20,7 @@ def _build(functions: list[ca.Function], folder: Path) -> list[ca.Function]:
     """The functions compiled from c_source's code, loaded by ca.external."""
     c_file, so_file = folder / "f.c", folder / "f.so"
     c_file.write_text(c_source.source(functions))
-    subprocess.run([*compiled.compiler(), str(c_file), "-o", str(so_file)], check=True)
+    subprocess.run([*cache.compiler(), str(c_file), "-o", str(so_file)], check=True)
     return [ca.external(f.name(), str(so_file)) for f in functions]
 
 
@@ -109,7 +109,7 @@ def test_an_operation_it_lacks_falls_back_to_casadis_generator() -> None:
     with pytest.raises(c_source.UnsupportedOperation, match="lacks"):
         c_source.source([f])
 
-    assert "casadi_f0" in compiled.source(f)  # CasADi's code
+    assert "casadi_f0" in c_source.generated(f)  # CasADi's code
 
 
 def test_an_operand_its_template_names_twice_is_computed_once() -> None:

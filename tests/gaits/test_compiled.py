@@ -32,8 +32,7 @@ print(json.dumps([f.class_name() for f in loaded.functions]))
 
 def _load(cache: Path, urdf: str | Path = HUMAN_URDF, cc: str | None = None):
     """(class names of the kernel's functions, stderr) from a fresh process."""
-    env = dict(os.environ, PLANAR_BIPED_CACHE_DIR=str(cache))
-    env.pop("PLANAR_BIPED_COMPILE", None)
+    env = dict(os.environ, PLANAR_BIPED_CACHE_DIR=str(cache), PLANAR_BIPED_COMPILE="wait")
     if cc is not None:
         env["CC"] = cc
     out = subprocess.run([sys.executable, "-c", LOAD, str(urdf)], env=env, capture_output=True,
@@ -72,8 +71,7 @@ def test_a_changed_urdf_builds_its_own_library(built: Path, tmp_path: Path) -> N
     cache = tmp_path / "cache"
     for library in _libraries(built):  # start from the human model's cache
         cache.mkdir(exist_ok=True)
-        for p in (library, library.with_suffix(".sha256")):
-            (cache / p.name).write_bytes(p.read_bytes())
+        (cache / library.name).write_bytes(library.read_bytes())
     kinds, _ = _load(cache, urdf=heavier)
     assert kinds == ["External"] * 3
     assert len(_libraries(cache)) == 2
@@ -85,21 +83,21 @@ def test_a_corrupt_library_is_rebuilt(built: Path, tmp_path: Path, damage: str) 
     cache.mkdir()
     (library,) = _libraries(built)
     good = library.read_bytes()
-    (cache / library.with_suffix(".sha256").name).write_bytes(
-        library.with_suffix(".sha256").read_bytes()
-    )
     bad = b"\x7fELF not a library" * 100 if damage == "garbage" else good[: len(good) // 2]
     (cache / library.name).write_bytes(bad)
     kinds, _ = _load(cache)
     assert kinds == ["External"] * 3
-    assert (cache / library.name).read_bytes() != bad
+    assert (cache / library.name).read_bytes() == good
 
 
-def test_a_library_without_its_digest_is_not_trusted(built: Path, tmp_path: Path) -> None:
+def test_a_library_whose_name_misstates_its_content_is_not_trusted(
+    built: Path, tmp_path: Path
+) -> None:
     cache = tmp_path / "cache"
     cache.mkdir()
     (library,) = _libraries(built)
-    (cache / library.name).write_bytes(library.read_bytes())  # no .sha256 beside it
+    stem = library.stem.rsplit("-", 1)[0]
+    (cache / f"{stem}-{'0' * 32}.so").write_bytes(library.read_bytes())
     kinds, _ = _load(cache, cc="/nonexistent/cc")  # so it must rebuild, and cannot
     assert kinds == ["SXFunction"] * 3
 
@@ -108,7 +106,8 @@ def test_without_a_compiler_the_uncompiled_kernel_with_one_notice(tmp_path: Path
     kinds, stderr = _load(tmp_path / "cache", cc="/nonexistent/cc")
     assert kinds == ["SXFunction"] * 3
     lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and "no working C compiler" in lines[0]
+    assert len(lines) == 1 and "no C compiler" in lines[0], lines
+    assert lines[0].endswith("using uncompiled kernels")
     assert _libraries(tmp_path / "cache") == []
 
 
@@ -138,7 +137,7 @@ def test_a_sampling_function_compiles_to_the_same_numbers(
     from planar_biped.model.functions import RobotFunctions
     from planar_biped.nlp.compiled import load_functions
 
-    monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
+    monkeypatch.setenv("PLANAR_BIPED_COMPILE", "wait")
     monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
     unit = StanceZeroDynamics(RobotFunctions(robot)).unit
     (fast,) = load_functions([unit])
@@ -161,7 +160,7 @@ def test_without_a_compiler_a_sampling_function_stays_uncompiled(
     from planar_biped.model.functions import RobotFunctions
     from planar_biped.nlp.compiled import load_functions
 
-    monkeypatch.delenv("PLANAR_BIPED_COMPILE", raising=False)
+    monkeypatch.setenv("PLANAR_BIPED_COMPILE", "wait")
     monkeypatch.setenv("PLANAR_BIPED_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv("CC", "/nonexistent/cc")
     kappas = StanceZeroDynamics(RobotFunctions(robot)).kappas
