@@ -10,16 +10,17 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import errno
 import json
 import os
-import signal
+import secrets
 import stat
 import subprocess
-import tempfile
-import threading
 from functools import cache
 from pathlib import Path
 from typing import Any
+
+from planar_biped.errors import BadInput
 
 PYTHON_API = "python API"  # the provenance command of a file written from Python, not the CLI
 _command: str | None = None  # the command line being run, set by the CLI
@@ -29,21 +30,32 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temp file + ``os.replace``); returns the path.
 
     A file that exists keeps its mode; a new one gets the mode the umask gives (0644 usually).
+    What the path names decides how (:func:`output_target`): a symlink is written through
+    (its target replaced atomically, the link kept), a character device (``/dev/null``) or a
+    FIFO with a reader is written into, anything else that is not a regular file is refused.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = _mode_for(path)
-    tmp = None
-    try:
-        with _signals_held():  # Ctrl-C inside mkstemp would leave its file behind unnamed
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    target, kind = output_target(path)
+    if kind == "stream":
+        _write_stream(path, data)
+        return path
+    target.parent.mkdir(parents=True, exist_ok=True)
+    mode = _mode_for(target)
+    tmp = fd = None
+    try:  # tmp is named before its file exists: an interrupt, wherever it lands, cannot orphan it
+        while fd is None:
+            tmp = target.parent / f".{target.name}.{secrets.token_hex(8)}.tmp"
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600)
+            except FileExistsError:  # another writer's name (1 in 2**64): not ours to remove
+                tmp = None
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
         os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:  # a held signal is raised on leaving _signals_held: tmp is named
+        os.replace(tmp, target)
+    except BaseException:
         if tmp is not None:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
@@ -51,20 +63,44 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return path
 
 
-@contextlib.contextmanager
-def _signals_held():
-    """SIGINT and SIGTERM held back meanwhile (POSIX, main thread), delivered on leaving."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not (
-        threading.main_thread()
-    ):
-        yield
-        return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+def output_target(path: str | os.PathLike) -> tuple[Path, str]:
+    """Where writing ``path`` goes, and how: ``(file, "file")`` for a regular file or a new
+    name (a symlink's final target: the link is written through, not replaced), ``(path,
+    "stream")`` for a character device or a FIFO (written into, never renamed over).
+
+    BadInput (one line naming the path) for a folder, a block device, a socket, or a path
+    below a regular file. The CLI's output check and the writer use it alike.
+    """
+    path = Path(path)
+    target = Path(os.path.realpath(path))
     try:
-        yield
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        return target, "file"
+    except NotADirectoryError:
+        raise BadInput(f"{path}: cannot write there (a part of the path is a file)") from None
+    if stat.S_ISREG(mode):
+        return target, "file"
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        return path, "stream"
+    kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+    raise BadInput(f"{path} is {kind}; give the name of a regular file")
+
+
+def _write_stream(path: Path, data: bytes) -> None:
+    """``data`` written into a character device or a FIFO (which needs a reader)."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as exc:  # ENXIO: a FIFO nobody reads
+        reason = "a FIFO with no reader" if exc.errno == errno.ENXIO else exc.strerror
+        raise BadInput(f"{path}: cannot write there ({reason})") from None
+    try:
+        os.set_blocking(fd, True)
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view) :]
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        os.close(fd)
 
 
 def cache_dir() -> Path:
@@ -113,7 +149,6 @@ def package_version() -> str:
     return __version__
 
 
-@cache
 @cache
 def git_commit() -> str | None:
     """The commit of the package's own git checkout ("-dirty" if it has changes), or None

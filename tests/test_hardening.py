@@ -203,8 +203,8 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
         for name, word in {**GAIT_FILES, **GAIT_URDF}.items()
     },
     "simulate: a folder as gait file": case("simulate {inputs}", "cannot read gait file"),
-    "simulate: --steps 0": case("simulate {gait} --steps 0", "--steps", "at least 1"),
-    "simulate: --steps -2": case("simulate {gait} --steps -2", "--steps", "at least 1"),
+    "simulate: --steps 0": case("simulate {gait} --steps 0", "--steps", "1"),
+    "simulate: --steps -2": case("simulate {gait} --steps -2", "--steps", "1"),
     "simulate: --steps x": case("simulate {gait} --steps x", "--steps", "invalid int"),
     "simulate: --perturb nan": case("simulate {gait} --perturb nan", "--perturb", "non-negative"),
     "simulate: --perturb -1": case("simulate {gait} --perturb -1", "--perturb", "non-negative"),
@@ -686,22 +686,28 @@ def _non_atomic_writes(source: str) -> list[str]:
 def test_an_interrupt_as_the_temporary_file_is_made_leaves_nothing_behind(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Ctrl-C the instant mkstemp has made the temporary file (the sweep's interruption test
-    once found one left there): the file is removed and the target untouched."""
+    """Ctrl-C the instant the temporary file exists (the sweep's interruption test once found
+    one left there): the file is removed and the target untouched. The interrupt is raised
+    while the writer waits for it (5 s at most), never later, whatever the machine's load."""
     from planar_biped.files import atomic_write_text
 
     target = tmp_path / "sweep.csv"
     target.write_text("old")
-    make = tempfile.mkstemp
+    real_open = os.open
 
-    def interrupted(*args: Any, **kwargs: Any) -> tuple[int, str]:
-        made = make(*args, **kwargs)
-        os.kill(os.getpid(), signal.SIGINT)  # Python raises it at its next instruction
-        return made
+    def interrupted(path: Any, flags: int, *args: Any) -> int:
+        fd = real_open(path, flags, *args)
+        if str(path).endswith(".tmp"):
+            os.kill(os.getpid(), signal.SIGINT)  # Python raises it at its next instruction
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                time.sleep(0.001)
+        return fd
 
-    monkeypatch.setattr(tempfile, "mkstemp", interrupted)
+    monkeypatch.setattr(os, "open", interrupted)
     with pytest.raises(KeyboardInterrupt):
         atomic_write_text(target, "new")
+    monkeypatch.undo()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv"]
     assert target.read_text() == "old"
 

@@ -58,21 +58,27 @@ def problem_settings(args: argparse.Namespace) -> ProblemSettings:
 def check_writable(path: str, option: str) -> None:
     """BadInput before any work when the output file ``path`` cannot be written.
 
-    An empty path or one ending in a slash (a folder) is refused; the nearest existing folder
-    of ``path`` must take a (deleted at once) temporary file, so a long computation is never
-    lost to an unwritable ``--out``.
+    An empty path or one ending in a slash (a folder) is refused, and whatever the writer
+    (:func:`planar_biped.files.output_target`) refuses: a folder, a socket, a block device, a
+    path below a file. A device or FIFO is written into; for a file (a symlink's target), the
+    nearest existing folder must take a (deleted at once) temporary file, so a long
+    computation is never lost to an unwritable ``--out``.
     """
     import os
     import tempfile
-    from pathlib import Path
+
+    from planar_biped.files import output_target
 
     if not path.strip():
         raise BadInput(f"{option} is empty; give a file name")
     if path.endswith(("/", os.sep)):
         raise BadInput(f"{option} {path} ends in a slash (a folder); give a file name in it")
-    target = Path(path)
-    if target.is_dir():
-        raise BadInput(f"{option} {path} is a folder; give a file name")
+    try:
+        target, kind = output_target(path)
+    except BadInput as exc:
+        raise BadInput(f"{option} {exc}") from None
+    if kind == "stream":
+        return
     folder = target.parent
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
