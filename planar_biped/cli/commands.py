@@ -23,15 +23,27 @@ if TYPE_CHECKING:
     pass
 
 
+DEFAULT_PERTURBATION = 1e-3  # [rad, rad/s] simulate's start, off the orbit
+MAX_SIMULATED_STEPS = 1000  # a stated bound on simulate --steps
+
+
 def simulate(args: argparse.Namespace) -> int:
+    """``simulate GAIT``: the closed loop at ``--epsilon`` from a start off the orbit; exit 1
+    when it fails, when its Poincaré map is unstable (|lambda| >= 1) or when the file's
+    claims are not reproduced (:mod:`planar_biped.sim.file_check`)."""
     from pathlib import Path
 
     from planar_biped.gait import load_gait, robot_of
     from planar_biped.sequence import is_sequence_file
     from planar_biped.sim.closed_loop import simulate
+    from planar_biped.sim.controller import PDGains
 
     if not math.isfinite(args.perturb) or args.perturb < 0:
         raise BadInput(f"--perturb must be a non-negative number, got {args.perturb}")
+    if not (math.isfinite(args.epsilon) and args.epsilon > 0):
+        raise BadInput(f"--epsilon must be a time constant > 0 [s], got {args.epsilon}")
+    if not 1 <= args.steps <= MAX_SIMULATED_STEPS:
+        raise BadInput(f"--steps must be between 1 and {MAX_SIMULATED_STEPS}, got {args.steps}")
     if is_sequence_file(args.gait):
         return simulate_sequence(args)
     gait = load_gait(args.gait)
@@ -48,15 +60,50 @@ def simulate(args: argparse.Namespace) -> int:
         robot,
         steps=args.steps,
         perturbation=args.perturb,
+        gains=PDGains.critically_damped(args.epsilon),
         eigenvalues=not args.no_eigenvalues,
         progress=progress,
     )
     bar.close()
     print(result.report())
+    problems = _simulate_verdict(args, gait, robot, result)
     print("no file written (simulate checks the gait; it writes nothing)")
-    if result.failure:
-        print(f"planar-biped: simulation failed: {result.failure}", file=sys.stderr)
-    return 1 if result.failure else 0
+    for problem in problems:
+        print(f"planar-biped: simulate: {problem}", file=sys.stderr)
+    return 1 if problems else 0
+
+
+def _simulate_verdict(args: argparse.Namespace, gait, robot, result) -> list[str]:
+    """Print the closed loop's stability at epsilon and the file's claims; the problems."""
+    import numpy as np
+
+    from planar_biped.sim.file_check import check_file
+
+    problems = [f"simulation failed: {result.failure}"] if result.failure else []
+    start = "on the orbit" if args.perturb == 0 else f"{args.perturb:g} off the orbit"
+    if result.eigenvalues is not None:
+        lam = float(np.abs(result.eigenvalues).max())
+        stable = lam < 1.0
+        print(
+            f"closed loop at epsilon {args.epsilon:g} s (start {start}): dominant Poincaré "
+            f"|eigenvalue| {lam:.4f}, {'stable' if stable else 'UNSTABLE'}"
+        )
+        if not stable:
+            problems.append(
+                f"the closed-loop orbit is unstable at epsilon {args.epsilon:g} s "
+                f"(dominant Poincaré |eigenvalue| {lam:.4f} >= 1): a smaller --epsilon "
+                "tracks the virtual constraints faster"
+            )
+    claims = check_file(gait, robot, result.steps)
+    print("the file's claims against what it reproduces:")
+    for claim in claims:
+        print("  " + claim.line())
+    problems += [
+        f"the file's {c.field} is not what it reproduces: {c.line().removeprefix('FAIL ')}"
+        for c in claims
+        if not c.holds
+    ]
+    return problems
 
 
 def simulate_sequence(args: argparse.Namespace) -> int:

@@ -22,6 +22,7 @@ from typing import NoReturn
 from planar_biped import files
 from planar_biped.cli import (
     commands,
+    convergence_command,
     optimize_command,
     options,
     robot_commands,
@@ -107,7 +108,7 @@ def _gait_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
 
 
 def _study_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
-    """The studies: sweep, calibrate, fidelity, transition-vs-cp."""
+    """The studies: sweep, calibrate, fidelity, transition-vs-cp, convergence."""
     p = add("sweep", help="the walk-to-run transition study over a speed range")
     p.add_argument(
         "--speeds",
@@ -149,6 +150,12 @@ def _study_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--map", metavar="FILE", help="leg/foot name mapping of the URDF (JSON)")
     p.set_defaults(run=study_commands.calibrate)
 
+    _variation_studies(add)
+    convergence_command.add_parser(add)
+
+
+def _variation_studies(add: Callable[..., argparse.ArgumentParser]) -> None:
+    """The studies that vary what the paper leaves open: fidelity, transition-vs-cp."""
     p = add(
         "fidelity", help="the paper's unknowns, each varied: transition and Table 1 per variant"
     )
@@ -208,8 +215,15 @@ def _sim_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--perturb",
         type=float,
-        default=0.0,
-        help="norm of a random initial perturbation of the reduced state",
+        default=commands.DEFAULT_PERTURBATION,
+        help="norm of a random initial perturbation of the reduced state [rad, rad/s] "
+        "(default %(default)g: the start is off the orbit; 0 starts on it)",
+    )
+    p.add_argument(
+        "--epsilon",
+        type=float,
+        default=0.05,
+        help="controller time constant [s]: K_p = 1/eps^2, K_d = 2/eps (default %(default)g)",
     )
     p.add_argument(
         "--no-eigenvalues", action="store_true", help="skip the Poincaré map linearization"

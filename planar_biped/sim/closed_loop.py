@@ -48,9 +48,10 @@ class _Diverged(Exception):
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One simulated step: duration [s], length [m], average speed [m/s], the smallest normal
-    ground force [N], the largest virtual-constraint error [rad] and the largest |F_x| / F_z
-    where F_z exceeds 1 % of the weight (the cone closes at a running lift-off) during it."""
+    """One step: duration [s], length [m], average speed [m/s], the smallest normal ground
+    force [N] of the stance (running: before lift-off, where it is 0), the largest
+    virtual-constraint error [rad] and the largest |F_x| / F_z where F_z exceeds 1 % of the
+    weight (the cone closes at a running lift-off) during it."""
 
     duration: float
     length: float
@@ -252,7 +253,7 @@ class GaitSimulator:
         t_end = float(sol.t_events[0][0])
         min_fz, max_y, max_ratio = np.inf, 0.0, 0.0
         loaded = 0.01 * robot.mass * robot.gravity_acceleration
-        for t in np.linspace(0.0, t_end, 40):
+        for t in np.linspace(0.0, t_end, 40, endpoint=not self.running):  # F_z(lift-off) = 0
             x = sol.sol(t)
             _, _, F = stance_control(robot, cons, x[:7], x[7:], gains)
             y, *_ = cons.output_terms(x[:7], x[7:])
