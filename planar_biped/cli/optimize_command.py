@@ -82,7 +82,7 @@ def optimize(args: argparse.Namespace) -> int:
         )
     print(
         f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
-        f"{solver['wall_time']:.2f} s"
+        f"{solver['wall_time']:.2f} s in {solver.get('solves', 1)} solve(s)"
     )
     if args.out:
         save_gait(gait, args.out)

@@ -103,8 +103,9 @@ def assemble(
         solver={
             "status": solution.status,
             "success": solution.converged,
-            "iterations": solution.iterations,
-            "wall_time": solution.wall_time,
+            "iterations": solution.total_iterations,  # over every re-solve
+            "wall_time": solution.total_wall_time,
+            "solves": solution.solves,
             "max_violation": solution.max_violation,
             "worst_constraint": solution.worst_constraint,
             "cot_quadrature": cot_quadrature,

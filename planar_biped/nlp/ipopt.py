@@ -84,7 +84,12 @@ def signals_noted():
 
 @dataclass(frozen=True)
 class Solution:
-    """What IPOPT returned: named variable values, status and feasibility."""
+    """What IPOPT returned: named variable values, status and feasibility.
+
+    ``iterations`` and ``wall_time`` [s] are this IPOPT run's; a re-solve from the previous
+    solve's point at the same parameters (the URDF's limits imposed, the effort bound
+    tightened) continues it: ``solves`` counts the runs, ``total_iterations`` and
+    ``total_wall_time`` sum them (:func:`planar_biped.nlp.program.NLP.solve`)."""
 
     values: dict[str, np.ndarray]
     objective: float
@@ -97,6 +102,9 @@ class Solution:
     x: np.ndarray = field(repr=False)
     lam_x: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     lam_g: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    solves: int = 1
+    total_iterations: int = 0
+    total_wall_time: float = 0.0
 
     def warm_start(self) -> dict[str, list[float]]:
         """Primal point and multipliers, JSON-ready, to warm-start a neighbouring solve."""
@@ -150,16 +158,19 @@ def run(solver: ca.Function, args: dict, watch: StallWatch, bounds, row_names, u
     violation = np.where(np.isfinite(violation), violation, np.inf)
     worst = int(np.argmax(violation)) if violation.size else 0
     status = STALLED if watch.stalled else str(stats.get("return_status", "unknown"))
+    iterations = int(stats.get("iter_count", -1))
     return Solution(
         values=unpack(x),
         objective=float(result["f"]),
         converged=bool(stats.get("success", False)),
         status=status,
-        iterations=int(stats.get("iter_count", -1)),
+        iterations=iterations,
         max_violation=float(violation.max()) if violation.size else 0.0,
         worst_constraint=row_names[worst] if violation.size else "",
         wall_time=wall,
         x=x,
         lam_x=np.asarray(result["lam_x"]).ravel(),
         lam_g=np.asarray(result["lam_g"]).ravel(),
+        total_iterations=max(iterations, 0),
+        total_wall_time=wall,
     )

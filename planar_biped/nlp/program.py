@@ -9,6 +9,7 @@ rule from the kernels' own; an NLP without kernel calls is differentiated whole.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -26,6 +27,25 @@ KernelLoader = Callable[[list[NodeKernel]], list[NodeKernel]]
 def uncompiled(kernels: list[NodeKernel]) -> list[NodeKernel]:
     """The kernels themselves, evaluated by CasADi's virtual machine."""
     return kernels
+
+
+_LAST: dict = {}  # the last solve: its solution (point and totals) and parameters
+
+
+def _continued(solution: Solution, guess: np.ndarray, params: dict[str, float]) -> Solution:
+    """``solution`` with the totals of the solves it continues: started from the very point
+    the last solve returned (any NLP's), at the same values of their common parameters."""
+    last, shared = _LAST.get("solution"), _LAST.get("params", {})
+    if last is not None and last.x is guess and all(shared[k] == v for k, v in params.items()
+                                                    if k in shared):  # fmt: skip
+        solution = dataclasses.replace(
+            solution,
+            solves=last.solves + 1,
+            total_iterations=last.total_iterations + solution.total_iterations,
+            total_wall_time=last.total_wall_time + solution.total_wall_time,
+        )
+    _LAST.update(params=dict(params), solution=solution)
+    return solution
 
 
 @dataclass
@@ -308,7 +328,9 @@ class NLP:
         solution) a warm start: small initial barrier, the multipliers kept (2-3x fewer
         iterations along a speed continuation). ``max_iterations``: IPOPT's iteration
         limit for this solve (default 1000). ``guessed``: ``guess`` is a constructed start,
-        not a solution's point (IPOPT's :data:`GUESS` options instead of :data:`COLD`)."""
+        not a solution's point (IPOPT's :data:`GUESS` options instead of :data:`COLD`). From the
+        point the last solve returned, at its parameters, the solution's totals include that
+        solve's (:class:`~planar_biped.nlp.ipopt.Solution`)."""
         if not hasattr(self, "_solvers"):
             self.build()
         self._load_compiled()
@@ -324,4 +346,5 @@ class NLP:
         if warm:
             args.update(lam_x0=multipliers["lam_x"], lam_g0=multipliers["lam_g"])
         bounds = (self._g_lo, self._g_hi)
-        return ipopt.run(solver, args, self._watch, bounds, self._row_names, self.unpack)
+        solution = ipopt.run(solver, args, self._watch, bounds, self._row_names, self.unpack)
+        return _continued(solution, guess, params)
