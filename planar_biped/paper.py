@@ -11,13 +11,15 @@ PAPER = "Römer, Bauer, Fidlin"
 PAPER_TRANSITION_SPEED = 2.05  # [m/s] Fig. 3a: running becomes cheaper than walking
 PAPER_SPEED = 2.0  # [m/s] the speed of Table 1
 
-PAPER_TABLE1 = {  # Table 1 (2 m/s)
+# Table 1 (2 m/s). Its u_max is the peak *hip* torque [N m] ("In Tab. 1 the maximum hip
+# torques u_max ... are listed"): here u_max_hip; the paper gives no peak over all joints.
+PAPER_TABLE1 = {
     "walking": {
         "cot": 0.1421,
         "w_stat": 0.0577,
         "w_imp": 0.0129,
         "delta": 0.9443,
-        "u_max": 666.0,
+        "u_max_hip": 666.0,
         "step_length": 0.55,
         "step_frequency": 3.7,
     },
@@ -26,7 +28,7 @@ PAPER_TABLE1 = {  # Table 1 (2 m/s)
         "w_stat": 0.0279,
         "w_imp": 0.0282,
         "delta": 0.9836,
-        "u_max": 248.0,
+        "u_max_hip": 248.0,
         "step_length": 0.47,
         "step_frequency": 4.3,
     },

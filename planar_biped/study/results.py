@@ -198,14 +198,19 @@ TABLE_COLUMNS = [
     ("w_stat", "w_stat", "{:.4f}"),
     ("w_imp", "w_imp", "{:.4f}"),
     ("delta", "δ", "{:.4f}"),
-    ("u_max", "u_max [N m]", "{:.0f}"),
+    ("u_max_hip", "u_max hip [N m]", "{:.0f}"),
+    ("u_max", "u_max all joints [N m]", "{:.0f}"),
     ("step_length", "ℓ_step [m]", "{:.2f}"),
     ("step_frequency", "f_step [Hz]", "{:.1f}"),
 ]
 
 
 def table1(gaits: dict[str, Gait], c_P: float, speed: float = PAPER_SPEED) -> str:
-    """Table 1 (the paper's columns) for this package's gaits beside the paper's values."""
+    """Table 1 (the paper's columns) for this package's gaits beside the paper's values.
+
+    The paper's u_max is the peak hip torque (u_max hip); the peak over all four joints
+    (u_max all joints: here the knee's, in walking) is this package's extra column, n/a for
+    the paper."""
     header = "| gait | source | " + " | ".join(label for _, label, _ in TABLE_COLUMNS) + " |"
     lines = [
         f"# Table 1: walking and running at {speed:g} m/s",
@@ -224,7 +229,8 @@ def table1(gaits: dict[str, Gait], c_P: float, speed: float = PAPER_SPEED) -> st
             lines.append(
                 f"| {name} | planar_biped | " + " | ".join("n/a" for _ in TABLE_COLUMNS) + " |"
             )
-        cells = [fmt.format(PAPER_TABLE1[name][key]) for key, _, fmt in TABLE_COLUMNS]
+        paper = PAPER_TABLE1[name]
+        cells = [fmt.format(paper[key]) if key in paper else "n/a" for key, _, fmt in TABLE_COLUMNS]
         lines.append(f"| {name} | paper | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
