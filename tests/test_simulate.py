@@ -131,3 +131,138 @@ def test_cli_simulate_prints_steps_and_eigenvalues(gait, tmp_path, capsys):
     assert len(magnitudes) == 10  # the reduced post-impact state (pitch, q_b, rates)
     assert max(magnitudes) < 1.0
     assert "stable" in out
+
+
+# ---- the closed loop's stability at epsilon (issue 34) -----------------------------------
+
+
+def test_at_epsilon_0_1_a_small_offset_grows_about_1_9_fold_a_step(gait):
+    """eps = 0.1 s: the orbit is unstable. A 1e-7 offset of the post-impact state grows
+    geometrically (the dominant Poincaré eigenvalues are a complex pair of modulus 1.88 for
+    walking, so the distance oscillates as it grows), which the closed loop started on the
+    orbit never shows; at the default eps = 0.05 s the same offset decays."""
+    from planar_biped.sim.controller import PDGains
+
+    def distances(eps: float) -> np.ndarray:
+        gains = PDGains.critically_damped(eps)
+        start = simulate(gait, steps=1, gains=gains, eigenvalues=False).post_impact_states[0]
+        result = simulate(gait, steps=12, perturbation=1e-7, gains=gains, eigenvalues=False)
+        assert result.failure == ""
+        return np.array([np.linalg.norm(z - start) for z in result.post_impact_states])
+
+    d = distances(0.1)
+    rate = (d[12] / d[2]) ** (1 / 10)  # geometric mean growth a step
+    assert 1.5 < rate < 2.6, rate
+    d = distances(0.05)
+    assert d[12] < d[2]
+
+
+@pytest.mark.slow
+def test_cli_simulate_at_epsilon_0_1_exits_1_naming_the_unstable_eigenvalue(gait, tmp_path, capfd):
+    """``simulate --epsilon 0.1``: dominant |eigenvalue| about 1.9 >= 1, exit 1, said so."""
+    path = save_gait(gait, tmp_path / "walking.json")
+    assert main(["simulate", str(path), "--steps", "2", "--epsilon", "0.1"]) == 1
+    out, err = capfd.readouterr()
+    lam = float(re.search(r"epsilon 0.1 s .*\|eigenvalue\| ([0-9.]+), UNSTABLE", out).group(1))
+    assert lam == pytest.approx(1.88, abs=0.05)
+    assert "unstable at epsilon 0.1 s" in err
+
+
+def test_simulate_starts_off_the_orbit_by_default(gait, tmp_path, capfd):
+    """The default start is perturbed: the first step differs from the orbit's by more
+    than the integrator's 1e-8, and the command says how far off it started."""
+    path = save_gait(gait, tmp_path / "walking.json")
+    assert main(["simulate", str(path), "--steps", "1", "--no-eigenvalues"]) == 0
+    out = capfd.readouterr().out
+    first = float(re.search(r"step\s+1: duration [0-9.]+ s \(([-+0-9.]+) %\)", out).group(1))
+    assert abs(first) > 1e-3  # [%] the orbit itself reproduces to ~1e-6 %
+
+
+def test_running_min_normal_force_is_the_stance_before_lift_off():
+    """Running: F_z reaches 0 only at lift-off; the reported minimum is the stance's, well
+    above zero (the weight is 785 N; the optimal stance never drops below about half of it)."""
+    running = optimal_gait("running", 2.0)
+    result = simulate(running, steps=1, eigenvalues=False)
+    weight = 80.0 * 9.81
+    assert result.steps[0].min_normal_force > 0.1 * weight
+
+
+# ---- what the file claims against what it reproduces (issue 36) --------------------------
+
+
+def _edited(gait, tmp_path, edit) -> str:
+    import json
+
+    doc = json.loads(json.dumps(gait.to_dict()))
+    edit(doc)
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def _claims_failing(path: str, capfd) -> tuple[int, set[str]]:
+    status = main(["simulate", path, "--steps", "2", "--no-eigenvalues"])
+    out, err = capfd.readouterr()
+    failing = set(re.findall(r"FAIL (\S+?)[: ]", out))
+    for field in failing:  # each named on stderr, one line each
+        assert f"the file's {field} is not what it reproduces" in err
+    return status, failing
+
+
+def test_an_intact_file_reproduces_every_claim(gait):
+    """The optimizer's file: every claim within its tolerance (no false alarm)."""
+    from planar_biped.gait import robot_of
+    from planar_biped.sim.file_check import check_file
+
+    result = simulate(gait, steps=2, perturbation=1e-3, eigenvalues=False)
+    claims = check_file(gait, robot_of(gait), result.steps)
+    assert [c.field for c in claims if not c.holds] == []
+    assert {c.field for c in claims} >= {
+        "speed", "metrics.step_duration", "metrics.step_length", "mu", "trajectory",
+        "parameters", "robot.mass",
+    }  # fmt: skip
+
+
+def test_a_file_whose_speed_says_3_while_its_samples_walk_at_2_fails(gait, tmp_path, capfd):
+    """speed 3.0 m/s, samples (step length / duration) 2.0 m/s: exit 1 naming speed."""
+    path = _edited(gait, tmp_path, lambda d: d.update(speed=3.0))
+    status, failing = _claims_failing(path, capfd)
+    assert status == 1 and failing == {"speed"}
+
+
+def test_an_edited_alpha_fails_on_the_virtual_constraints(gait, tmp_path, capfd):
+    """alpha[0][3] + 0.05 rad: the samples leave the constraints the parameters define."""
+
+    def edit(d):
+        d["parameters"]["alpha"][0][3] += 0.05
+
+    status, failing = _claims_failing(_edited(gait, tmp_path, edit), capfd)
+    assert status == 1 and "parameters" in failing
+
+
+def test_a_trunk_mass_edited_urdf_with_its_sha_recomputed_fails(gait, tmp_path, capfd):
+    """Trunk 54.24 -> 55.24 kg in the embedded URDF (sha256 rewritten, the path not found so
+    the embedded copy is used): the samples break its equations of motion, and its mass is
+    not the file's 80 kg."""
+    import hashlib
+
+    from planar_biped.gait import with_urdf_text
+
+    def edit(d):
+        text = d["robot"]["urdf_text"].replace('<mass value="54.24"', '<mass value="55.24"')
+        assert text != d["robot"]["urdf_text"]
+        d["robot"].update(
+            urdf_text=text,
+            urdf_sha256=hashlib.sha256(text.encode()).hexdigest(),
+            urdf=str(tmp_path / "gone" / "human_five_link.urdf"),
+        )
+
+    path = _edited(with_urdf_text(gait), tmp_path, edit)
+    status, failing = _claims_failing(path, capfd)
+    assert status == 1 and {"trajectory", "robot.mass"} <= failing
+
+
+def test_mu_zero_fails_on_friction(gait, tmp_path, capfd):
+    """mu 0 while the stance needs |F_x| / F_z up to 0.26: exit 1 naming mu."""
+    status, failing = _claims_failing(_edited(gait, tmp_path, lambda d: d.update(mu=0.0)), capfd)
+    assert status == 1 and failing == {"mu"}
