@@ -32,3 +32,20 @@ def test_the_validate_package_imports_without_mujoco():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_cli_validate_without_mujoco_is_one_line_and_exit_2(monkeypatch, tmp_path, capsys):
+    """``planar-biped validate`` with mujoco hidden: exit 2, one line naming the extra."""
+    from planar_biped.cli import main
+    from planar_biped.gait import save_gait
+
+    path = save_gait(optimal_gait("walking", 2.0), tmp_path / "w.json")
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    engine._mujoco.cache_clear()
+    try:
+        status = main(["validate", str(path), "--engine", "mujoco"])
+    finally:
+        engine._mujoco.cache_clear()
+    err = capsys.readouterr().err.strip()
+    assert status == 2
+    assert len(err.splitlines()) == 1 and 'pip install ".[mujoco]"' in err
