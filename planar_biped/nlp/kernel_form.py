@@ -172,6 +172,47 @@ def groups(calls: list[KernelCall]) -> list[list[KernelCall]]:
     return list(out.values())
 
 
+def _outer_functions(x: ca.SX, p: ca.SX, f: ca.SX, g_outer: ca.SX, grouped) -> dict:
+    """The outer function and its derivatives in w = (x, c) (one SX graph, small); ``in_f``:
+    per kernel group, whether the objective uses its terms (walking: the step length at the
+    impact), so that its value and gradient evaluate only those (a third of an iteration's
+    kernel calls)."""
+    n_x, n_out = x.shape[0], g_outer.shape[0]
+    c = ca.vertcat(*[call.terms for group in grouped for call in group])
+    w = ca.vertcat(x, c)
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", n_out)
+    lagrangian = lam_f * f + ca.dot(lam_g, g_outer)
+    in_f = [ca.depends_on(f, ca.vertcat(*[call.terms for call in gr])) for gr in grouped]
+    c_f = ca.vertcat(*[call.terms for k, gr in enumerate(grouped) if in_f[k] for call in gr])
+    H_ww, mu = ca.hessian(lagrangian, w)
+    return {
+        "in_f": in_f,
+        "curved": _curved(H_ww.sparsity(), n_x),
+        "g": ca.Function("outer", [x, p, c], [g_outer]),
+        "f": ca.Function("outer_f", [x, p, c_f], [f]),
+        "grad": ca.Function("outer_grad", [x, p, c_f], [ca.gradient(f, ca.vertcat(x, c_f))]),
+        "jac": ca.Function("outer_jac", [x, p, c], [ca.jacobian(g_outer, w)]),
+        "hess": ca.Function("outer_hess", [x, p, c, lam_f, lam_g], [H_ww, mu[n_x:]]),
+    }
+
+
+def _nodes(grouped, loaded: dict, x: ca.SX, p: ca.SX, X: ca.MX, P: ca.MX) -> list[tuple]:
+    """Per kernel group: (kernel, N, Zu, U, node parameters), U = the calls' inputs (MX)."""
+    nodes = []
+    for group in grouped:
+        kernel = loaded[group[0].kernel.name]
+        n_u, N = kernel.sizes[0], len(group)
+        # per call: one Jacobian of all of them sums in another order (1e-15 apart) and
+        # IPOPT then takes another path
+        maps = [_linear_map(call.u, x) for call in group]
+        Zu = ca.DM(ca.vertcat(*[Z for Z, _ in maps]))  # (N n_u) x n_x
+        zu = ca.DM(ca.vertcat(*[z for _, z in maps]))
+        params = ca.Function("node_params", [p], [ca.horzcat(*[call.p for call in group])])
+        U = ca.reshape(ca.mtimes(Zu, X) + zu, n_u, N)
+        nodes.append((kernel, N, Zu, U, params(P)))
+    return nodes
+
+
 def kernel_derivatives(
     x: ca.SX,
     p: ca.SX,
@@ -189,38 +230,12 @@ def kernel_derivatives(
     n_x, n_p = x.shape[0], p.shape[0]
     n_out = g_outer.shape[0]
     grouped = groups(calls)
-    c = ca.vertcat(*[call.terms for group in grouped for call in group])
-
-    # the outer function and its derivatives in w = (x, c) (one SX graph, small)
-    w = ca.vertcat(x, c)
-    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", n_out)
-    lagrangian = lam_f * f + ca.dot(lam_g, g_outer)
-    outer = ca.Function("outer", [x, p, c], [g_outer])
-    # the objective uses the terms of few kernels (walking: the step length at the impact):
-    # its value and gradient evaluate only those (a third of an iteration's kernel calls)
-    in_f = [ca.depends_on(f, ca.vertcat(*[call.terms for call in gr])) for gr in grouped]
-    c_f = ca.vertcat(*[call.terms for k, gr in enumerate(grouped) if in_f[k] for call in gr])
-    outer_f = ca.Function("outer_f", [x, p, c_f], [f])
-    outer_grad = ca.Function("outer_grad", [x, p, c_f], [ca.gradient(f, ca.vertcat(x, c_f))])
-    outer_jac = ca.Function("outer_jac", [x, p, c], [ca.jacobian(g_outer, w)])
-    H_ww, mu = ca.hessian(lagrangian, w)
-    outer_hess = ca.Function("outer_hess", [x, p, c, lam_f, lam_g], [H_ww, mu[n_x:]])
-
+    outer = _outer_functions(x, p, f, g_outer, grouped)
+    in_f = outer["in_f"]
     X, P = ca.MX.sym("x", n_x), ca.MX.sym("p", n_p)
     n_rows = sum(len(gr) * gr[0].kernel.sizes[2] for gr in grouped)
     LF, LG = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_out + n_rows)
-    nodes = []  # per group: (kernel, N, Zu, U, node parameters)
-    for group in grouped:
-        kernel = loaded[group[0].kernel.name]
-        n_u, N = kernel.sizes[0], len(group)
-        # per call: one Jacobian of all of them sums in another order (1e-15 apart) and
-        # IPOPT then takes another path
-        maps = [_linear_map(call.u, x) for call in group]
-        Zu = ca.DM(ca.vertcat(*[Z for Z, _ in maps]))  # (N n_u) x n_x
-        zu = ca.DM(ca.vertcat(*[z for _, z in maps]))
-        params = ca.Function("node_params", [p], [ca.horzcat(*[call.p for call in group])])
-        U = ca.reshape(ca.mtimes(Zu, X) + zu, n_u, N)
-        nodes.append((kernel, N, Zu, U, params(P)))
+    nodes = _nodes(grouped, loaded, x, p, X, P)
 
     rows, terms, D_rows, D_terms, Zus = [], [], [], [], []
     for kernel, N, Zu, U, Pn in nodes:
@@ -233,18 +248,18 @@ def kernel_derivatives(
         D_terms.append(_blockdiag(J[n_r:, :], n_u, N))
         Zus.append(Zu)
     C = ca.vertcat(*terms)
-    g_mx = ca.vertcat(outer(X, P, C), *rows)
+    g_mx = ca.vertcat(outer["g"](X, P, C), *rows)
     G_k = [ca.mtimes(D, Zu) for D, Zu in zip(D_terms, Zus, strict=True)]  # dc/dx by kernel
     G = ca.vertcat(*G_k)
-    J_w = outer_jac(X, P, C)
+    J_w = outer["jac"](X, P, C)
     kernel_jac = [ca.mtimes(D, Zu) for D, Zu in zip(D_rows, Zus, strict=True) if D is not None]
     jac = ca.vertcat(J_w[:, :n_x] + ca.mtimes(J_w[:, n_x:], G), *kernel_jac)
 
     # only the terms that the outer Lagrangian uses nonlinearly (of a stance node: the two
     # that the span multiplies) enter H_xc and H_cc, and so the chain rule there
-    H, mu_c = outer_hess(X, P, C, LF, LG[:n_out])
+    H, mu_c = outer["hess"](X, P, C, LF, LG[:n_out])
     hess = H[:n_x, :n_x]
-    curved = _curved(H_ww.sparsity(), n_x)
+    curved = outer["curved"]
     if curved:
         w_c = [n_x + i for i in curved]
         G_c = _rows_of_product(curved, D_terms, Zus)
@@ -262,7 +277,7 @@ def kernel_derivatives(
         hess = hess + ca.mtimes(Zu.T, ca.mtimes(H_u, Zu))
     C_f = ca.vertcat(*[t for k, t in enumerate(terms) if in_f[k]])
     G_f = ca.vertcat(*[G_k[k] for k in range(len(G_k)) if in_f[k]])
-    f_mx, grad_w = outer_f(X, P, C_f), outer_grad(X, P, C_f)
+    f_mx, grad_w = outer["f"](X, P, C_f), outer["grad"](X, P, C_f)
     grad = grad_w[:n_x] + ca.mtimes(G_f.T, grad_w[n_x:]) if any(in_f) else grad_w
     problem = {"x": X, "p": P, "f": f_mx, "g": g_mx}
     options = {
