@@ -37,6 +37,9 @@ from planar_biped.gait import GAITS, Gait
 from planar_biped.model.robot import RobotSpec
 
 BEST_WITHIN = 1e-3  # a start "reached the best" when its cot is within 0.1 % of it
+# optima whose cot is within this (relative) of the cheapest are of equal cost: the rule
+# among them is the lower peak torque u_max, then the earlier start (see choose)
+EQUAL_COST = 1e-5
 SHOWN_REASONS = 3  # a failure's message names its first reasons; the best point has them all
 
 
@@ -241,9 +244,7 @@ def best_of_starts(
     ones in order; with more than one start its ``solver`` record says how many converged
     and how many reached the best cot within 0.1 %). Raises OptimizationFailed (with
     ``.best`` when a point was sampled) when none converged."""
-    best = tried[0]
-    for candidate in tried[1:]:
-        best = _better(best, candidate)
+    best = choose(tried)
     if best is not None and len(tried) > 1:
         cots = [g.metrics["cot"] for g in tried if g is not None and g.converged]
         record = {
@@ -294,13 +295,28 @@ def _warm_arguments(problem, warm_start: Gait, speed: float) -> dict:
     return {"guess": problem.guess_from(warm_start.parameters, speed)}
 
 
+def choose(candidates: list[Gait | None]) -> Gait | None:
+    """The one rule among a point's optima, the same for ``optimize`` and a sweep: of the
+    converged candidates, those whose cot is within :data:`EQUAL_COST` (relative) of the
+    cheapest are of equal cost, and of these the one with the lower peak torque u_max [N m]
+    wins, then the earlier candidate (the order of the starts: deterministic). Without a
+    converged one, the cheapest unconverged point (None: no gait was sampled)."""
+    found = [(k, g) for k, g in enumerate(candidates) if g is not None]
+    if not found:
+        return None
+    converged = [(k, g) for k, g in found if g.converged]
+    if not converged:
+        return min(found, key=lambda kg: (kg[1].metrics["cot"], kg[0]))[1]
+    cheapest = min(g.metrics["cot"] for _, g in converged)
+    equal = [
+        (k, g) for k, g in converged if g.metrics["cot"] <= cheapest + EQUAL_COST * abs(cheapest)
+    ]
+    return min(equal, key=lambda kg: (kg[1].metrics["u_max"], kg[0]))[1]
+
+
 def _better(a: Gait | None, b: Gait | None) -> Gait | None:
-    """The converged one, else the cheaper best point (None: no gait was sampled)."""
-    if a is None or b is None:
-        return b if a is None else a
-    if a.converged != b.converged:
-        return a if a.converged else b
-    return a if a.metrics["cot"] <= b.metrics["cot"] else b
+    """:func:`choose` of two candidates, ``a`` the earlier."""
+    return choose([a, b])
 
 
 def _from_anchor(problem, anchor: float, speed: float, solve) -> Gait | None:
@@ -319,6 +335,7 @@ __all__ = [
     "best_of_starts",
     "check_inputs",
     "check_settings",
+    "choose",
     "optimize_gait",
     "optimize_start",
     "problem_for",

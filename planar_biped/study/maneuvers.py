@@ -58,11 +58,14 @@ def write_maneuvers(
     say: Callable[[str], None],
     executor: Executor | None = None,
     meanwhile: Callable[[], None] = lambda: None,
+    files: dict[tuple[str, float], str] | None = None,
 ) -> list[dict]:
     """Optimize and write both maneuvers at the speed nearest ``transition``; their summary.
 
     With the sweep's ``executor`` both maneuvers run at once in its workers, and
-    ``meanwhile`` (the sweep's figures) runs here while they do."""
+    ``meanwhile`` (the sweep's figures) runs here while they do. ``files``: the gait files
+    (relative to ``out``) of the ``gaits``, named in each row as its endpoints (``source``,
+    ``target``)."""
     speeds = [v for (g, v) in gaits if g == "walking" and ("running", v) in gaits]
     if transition is None or not speeds:
         meanwhile()
@@ -82,6 +85,8 @@ def write_maneuvers(
     rows = []
     for direction, first, second in MANEUVERS:
         name = f"{direction}_{speed:.3f}.json"
+        ends = {"source": (files or {}).get((first, speed)),
+                "target": (files or {}).get((second, speed))}  # fmt: skip
         sequence = _finished(folder / name, gaits[(first, speed)], gaits[(second, speed)])
         if direction in pending:
             result = executor.result(pending[direction])
@@ -90,9 +95,8 @@ def write_maneuvers(
                     best = Sequence.from_dict(result["best"])
                     save_sequence(best, folder / name.replace(".json", ".unconverged.json"))
                 reason = result["reason"]
-                rows.append(
-                    {"direction": direction, "speed": speed, "converged": False, "reason": reason}
-                )
+                rows.append({"direction": direction, "speed": speed, **ends, "converged": False,
+                             "reason": reason})  # fmt: skip
                 say(f"{direction} at {speed:.3f} m/s: not converged: {reason}")
                 continue
             sequence = Sequence.from_dict(result["sequence"])
@@ -101,6 +105,7 @@ def write_maneuvers(
             {
                 "direction": direction,
                 "speed": speed,
+                **ends,
                 "steps": len(sequence.steps),
                 "converged": True,
                 "metrics": sequence.metrics,

@@ -261,7 +261,9 @@ class _Sweep:
         if maneuvers:  # in the sweep's workers, both at once, the figures drawn meanwhile
             from planar_biped.study.maneuvers import write_maneuvers
 
-            write_maneuvers(self.out, self.done, transition_point, self.say, executor, draw)
+            files = {(g, p.speed): p.gait_file for g, pts in self.points.items() for p in pts
+                     if p.converged}  # fmt: skip
+            write_maneuvers(self.out, self.done, transition_point, self.say, executor, draw, files)
         else:
             draw()
         interrupts.check()
