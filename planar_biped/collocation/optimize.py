@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from planar_biped.collocation import mesh
 from planar_biped.collocation.refine import LOCAL_TOLERANCE, interval_errors, refined_mesh
-from planar_biped.collocation.sampling import walking_gait
+from planar_biped.collocation.sampling import jsonable
 from planar_biped.collocation.start import guess_from_gait
 from planar_biped.collocation.walking import WalkingCollocation
 from planar_biped.defaults import (
@@ -32,9 +33,10 @@ from planar_biped.defaults import (
 )
 from planar_biped.errors import BadInput, OptimizationFailed
 from planar_biped.gait import Gait
-from planar_biped.gaits.optimize import check_inputs, optimize_gait
+from planar_biped.gaits.optimize import check_inputs, check_settings, optimize_gait
 from planar_biped.model.robot import RobotSpec
 
+GAITS = {"walking": WalkingCollocation}  # the collocation NLP of each gait
 DEFAULT_INTERVALS = 40  # N of the first, uniform mesh
 MAX_REFINEMENTS = 3  # local refinements (bisections where the local error is largest)
 MAX_INTERVALS = 160  # at most this many intervals before the final mesh check (2 N)
@@ -49,39 +51,59 @@ REFINE_OPTIONS = {
     "ipopt.constr_mult_init_max": 1e6,
 }
 MAX_ITERATIONS = 3000
+MESH_TOLERANCE = 1e-3  # the mesh rule: cot at N and 2 N within 0.1 %
+
+
+@dataclass(frozen=True)
+class Options:
+    """What makes a collocation NLP besides its mesh (hashable: a cache key): the gait, the
+    Bézier problem's settings it shares (clearance [m], shortest flight [s], the torque rate
+    bound [N m/s] and the braking cost, :class:`~planar_biped.defaults.ProblemSettings`),
+    ``free_phase`` (theta_dot > 0 dropped) and ``virtual_degree`` (the joints held on a
+    Bézier virtual constraint of that degree in theta: the Bézier problem transcribed in
+    time, a validation; None: free)."""
+
+    gait: str
+    clearance: float
+    min_flight: float
+    max_torque_rate: float | None
+    braking_cost: float
+    free_phase: bool = False
+    virtual_degree: int | None = None
+
+    @classmethod
+    def of(cls, gait: str, settings: ProblemSettings, **extra) -> Options:
+        rate = settings.max_torque_rate
+        return cls(gait, float(settings.clearance), float(settings.min_flight),
+                   None if rate is None else float(rate), float(settings.braking_cost),
+                   **extra)  # fmt: skip
 
 
 @lru_cache(maxsize=8)
-def _problem(spec: RobotSpec, _sha: str, gait: str, fractions: tuple, clearance: float,
-             free_phase: bool, max_torque_rate: float | None, refine: bool):  # fmt: skip
+def _problem(spec: RobotSpec, _sha: str, options: Options, fractions: tuple, refine: bool):
     """The (cached) collocation NLP; ``refine``: its IPOPT starts at a small barrier."""
-    if gait != "walking":
-        raise BadInput(f"collocation supports walking only so far, got {gait!r}")
-    problem = WalkingCollocation(
-        spec.load(), fractions=np.array(fractions), clearance=clearance,
-        free_phase=free_phase, max_torque_rate=max_torque_rate,
-    )  # fmt: skip
+    if options.gait not in GAITS:
+        raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {options.gait!r}")
+    problem = GAITS[options.gait](spec.load(), fractions=np.array(fractions), options=options)
     if refine:
         problem.nlp.build(REFINE_OPTIONS)
     return problem
 
 
-def problem_for(spec: RobotSpec, gait: str, fractions, clearance: float, *,
-                free_phase: bool = False, max_torque_rate: float | None = None,
-                refine: bool = False):  # fmt: skip
+def problem_for(spec: RobotSpec, options: Options, fractions, *, refine: bool = False):
     """The collocation NLP of a gait for a robot on a mesh (an interval count: uniform, or
-    the intervals' fractions), cached per URDF content and settings."""
+    the intervals' fractions), cached per URDF content and options."""
     if isinstance(fractions, int):
         fractions = mesh.uniform(fractions)
-    rate = None if max_torque_rate is None else float(max_torque_rate)
     key = tuple(float(w) for w in np.asarray(fractions) / np.sum(fractions))
-    return _problem(spec, spec.load().urdf_sha256, gait, key, float(clearance),
-                    bool(free_phase), rate, refine)  # fmt: skip
+    return _problem(spec, spec.load().urdf_sha256, options, key, refine)
 
 
-def refined_values(values: dict, phases, fractions: np.ndarray) -> dict:
+def refined_values(values: dict, phases, fractions: np.ndarray, c_P: float) -> dict:
     """A solution's variables (its phases on their meshes) on the mesh ``fractions``: q, v
-    from the cubic Hermite interpolants, a, u, F and the slacks from the quadratics."""
+    from the cubic Hermite interpolants, a, u and F from the quadratics, the slacks the
+    electric power there, max(c_P u^2 + u qdot, 0) [W] (eq. 6; interpolated, they would
+    fall below it where a torque spikes, and the start would be infeasible by kW)."""
     tau = mesh.phase_of_points(fractions)
     out = {}
     for phase in phases:
@@ -90,9 +112,13 @@ def refined_values(values: dict, phases, fractions: np.ndarray) -> dict:
         out[f"{p}_duration"] = T
         out[f"{p}_q"] = mesh.cubic(values[f"{p}_q"], values[f"{p}_v"], T, tau, w)[0].T
         out[f"{p}_v"] = mesh.cubic(values[f"{p}_v"], values[f"{p}_a"], T, tau, w)[0].T
-        for name in ("a", "u", "F", "slack"):
+        for name in ("a", "u", "F"):
             if f"{p}_{name}" in values:
                 out[f"{p}_{name}"] = mesh.quadratic(values[f"{p}_{name}"], T, tau, w)[0].T
+        u, rates = out[f"{p}_u"], out[f"{p}_v"][phase.joint_rows]
+        out[f"{p}_slack"] = np.maximum(c_P * u**2 + u * rates, 0.0) + 1e-3 * phase.power_unit
+    if "virtual_alpha" in values:  # the virtual constraints do not depend on the mesh
+        out["virtual_alpha"] = values["virtual_alpha"]
     return out
 
 
@@ -106,66 +132,62 @@ def optimize_collocation(
     mu: float = DEFAULT_MU,
     intervals: int = DEFAULT_INTERVALS,
     free_phase: bool = False,
-    max_torque_rate: float | None = None,
+    virtual_degree: int | None = None,
     warm_start: Gait | None = None,
     refinements: int = MAX_REFINEMENTS,
     tolerance: float = LOCAL_TOLERANCE,
     max_intervals: int = MAX_INTERVALS,
     check_mesh: bool = True,
+    max_iterations: int = MAX_ITERATIONS,
 ) -> Gait:
     """The minimum cost-of-transport gait at an average speed [m/s] by direct collocation.
 
     ``robot``: URDF path, shipped name or RobotSpec; ``settings``: the Bézier problem's
-    (clearance [m]; degree and nodes of the warm start); ``c_P`` [W/(N m)^2], ``mu``;
-    ``intervals``: N of the first, uniform mesh, refined up to ``refinements`` times where
-    the local error exceeds ``tolerance`` [rad] or a check between the points fails
+    (clearance [m], shortest flight [s], ``max_torque_rate`` [N m/s] on |du/dt|,
+    ``braking_cost``; degree and nodes of the Bézier warm start); ``c_P`` [W/(N m)^2],
+    ``mu``; ``intervals``: N of the first, uniform mesh, refined up to ``refinements`` times
+    where the local error exceeds ``tolerance`` [rad] or a check between the points fails
     (:mod:`.refine`, at most ``max_intervals``); with ``check_mesh`` the final mesh is
     solved again with every interval halved (the mesh rule: cot at N and 2 N; the 2 N gait
-    is returned). ``free_phase``: drop theta_dot > 0; ``max_torque_rate`` [N m/s]: an
-    actuator bound on |du/dt| (None: none); ``warm_start``: a gait of the same kind to start
-    from (default: the Bézier optimum at this speed and settings). Raises
-    OptimizationFailed (``.best``: the unconverged gait) when a solve does not converge or
-    the dense check fails.
+    is returned). ``free_phase``: drop theta_dot > 0; ``virtual_degree``: hold the joints on
+    a Bézier of that degree in theta (the Bézier problem in time); ``warm_start``: a gait of
+    the same kind to start from (default: the Bézier optimum at this speed and settings).
+    ``max_iterations``: IPOPT's limit per solve. Raises OptimizationFailed (``.best``: the
+    unconverged gait) when a solve does not converge or the dense check fails.
     """
     check_inputs(speed, c_P, mu)
+    check_settings(settings)
     if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 4:
         raise BadInput(f"intervals must be an integer of at least 4, got {intervals!r}")
-    if max_torque_rate is not None and not max_torque_rate > 0:
-        raise BadInput(f"max_torque_rate must be positive [N m/s], got {max_torque_rate!r}")
+    if virtual_degree is not None and (not isinstance(virtual_degree, int) or virtual_degree < 4):
+        raise BadInput(f"virtual_degree must be an integer of at least 4, got {virtual_degree!r}")
     spec = RobotSpec.of(robot)
+    options = Options.of(gait, settings, free_phase=bool(free_phase),
+                         virtual_degree=virtual_degree)  # fmt: skip
+    problem_for(spec, options, 4)  # a bad gait name fails before the Bézier start
     started = time.perf_counter()
     if warm_start is None:
         warm_start = _bezier_start(spec, gait, speed, settings, c_P, mu)
-    search = _Search(spec, gait, settings.clearance, free_phase, max_torque_rate,
-                     {"speed": speed, "c_P": c_P, "mu": mu})  # fmt: skip
+    search = _Search(spec, options, {"speed": speed, "c_P": c_P, "mu": mu}, max_iterations)
     problem = search.problem(mesh.uniform(intervals))
     solution = search.solve(problem, guess_from_gait(problem, warm_start, c_P))
-    history = [_summary(problem, solution)]
-    for _ in range(refinements):
-        if not solution.converged:
-            break
-        errors, bad = interval_errors(problem, solution.values, mu)
-        history[-1]["largest_local_error"] = float(errors.max())
-        finer = refined_mesh(problem.fractions, errors, bad, tolerance, max_intervals)
-        if finer is None:
-            break
-        problem, solution = search.refine(problem, solution, finer)
-        history.append(_summary(problem, solution))
-    record = {"refinements": history, "N": problem.intervals, "local_tolerance": tolerance}
-    coarse = walking_gait(problem, solution, **search.sample, mesh_record=record)
-    record["cot_N"] = coarse.metrics["cot"] if solution.converged else None
-    result = coarse
-    if check_mesh and coarse.converged:
+    problem, solution, record = _refine_locally(search, problem, solution, refinements,
+                                                tolerance, max_intervals)  # fmt: skip
+    result = search.gait(problem, solution)
+    record["cot_N"] = result.metrics["cot"] if result.converged else None
+    if check_mesh and result.converged:
         fine, second = search.refine(problem, solution, mesh.bisected(problem.fractions))
         record.update(cot_2N=None, **{f"{k}_2N": v for k, v in _summary(fine, second).items()})
-        result = walking_gait(fine, second, **search.sample, mesh_record=record)
+        result = search.gait(fine, second)
         if result.converged:
             record["cot_2N"] = result.metrics["cot"]
             record["mesh_change"] = abs(record["cot_2N"] - record["cot_N"]) / record["cot_N"]
-            result = walking_gait(fine, second, **search.sample, mesh_record=record)
-    total = time.perf_counter() - started
-    result = dataclasses.replace(result, solver={**result.solver, "total_time": total,
-                                 "warm_start_cot": warm_start.metrics["cot"]})  # fmt: skip
+            record["mesh_converged"] = record["mesh_change"] <= MESH_TOLERANCE
+    solver = {k: v for k, v in result.solver.items() if k != "warm_start"}  # mesh-bound
+    solver.update(total_time=time.perf_counter() - started,
+                  warm_start_cot=warm_start.metrics["cot"])  # fmt: skip
+    parameters = {**result.parameters, **jsonable(record)}
+    result = dataclasses.replace(result, solver=solver, parameters=parameters)
     if not result.converged:
         reasons = "; ".join(result.solver.get("reasons", [])[:3]) or result.solver["status"]
         raise OptimizationFailed(
@@ -174,27 +196,47 @@ def optimize_collocation(
     return result
 
 
+def _refine_locally(search, problem, solution, refinements, tolerance, max_intervals):
+    """(problem, solution, mesh record) after up to ``refinements`` local refinements."""
+    history = [_summary(problem, solution)]
+    for _ in range(refinements):
+        if not solution.converged:
+            break
+        errors, bad = interval_errors(problem, solution.values, search.params["mu"])
+        history[-1]["largest_local_error"] = float(errors.max())
+        finer = refined_mesh(problem.fractions, errors, bad, tolerance, max_intervals)
+        if finer is None:
+            break
+        problem, solution = search.refine(problem, solution, finer)
+        history.append(_summary(problem, solution))
+    record = {"refinements": history, "N": problem.intervals, "local_tolerance": tolerance}
+    return problem, solution, record
+
+
 class _Search:
     """The NLPs of one optimization (mesh by mesh) and their solves."""
 
-    def __init__(self, spec, gait, clearance, free_phase, max_torque_rate, params) -> None:
-        self.spec, self.gait, self.clearance, self.params = spec, gait, clearance, params
-        self.options = {"free_phase": free_phase, "max_torque_rate": max_torque_rate}
+    def __init__(self, spec: RobotSpec, options: Options, params: dict, iterations: int):
+        self.spec, self.options, self.params = spec, options, params
+        self.iterations = iterations
         self.sample = {**params, "urdf_given": spec.urdf}
 
     def problem(self, fractions, refine: bool = False):
-        return problem_for(self.spec, self.gait, fractions, self.clearance, **self.options,
-                           refine=refine)  # fmt: skip
+        return problem_for(self.spec, self.options, fractions, refine=refine)
 
     def solve(self, problem, x0):
-        return problem.nlp.solve(x0, self.params, max_iterations=MAX_ITERATIONS)
+        return problem.nlp.solve(x0, self.params, max_iterations=self.iterations)
+
+    def gait(self, problem, solution) -> Gait:
+        return problem.gait_of(solution, **self.sample)
 
     def refine(self, problem, solution, fractions):
         """The NLP on a finer mesh, solved from the interpolants of ``solution``: with
         :data:`REFINE_OPTIONS`, and again with IPOPT's adaptive barrier from its default
         start when that fails."""
         finer = self.problem(fractions, refine=True)
-        x0 = finer.nlp.pack(refined_values(solution.values, problem.phases, finer.fractions))
+        c_P = self.params["c_P"]
+        x0 = finer.nlp.pack(refined_values(solution.values, problem.phases, finer.fractions, c_P))
         result = self.solve(finer, x0)
         if not result.converged:
             finer = self.problem(fractions)
@@ -209,16 +251,15 @@ def _summary(problem, solution) -> dict:
             "solve_time": solution.wall_time}  # fmt: skip
 
 
-def _bezier_start(spec, gait, speed, settings, c_P, mu) -> Gait:
+def _bezier_start(spec, gait, speed, settings: ProblemSettings, c_P, mu) -> Gait:
     """The Bézier optimum at the same speed and settings (its best point if unconverged)."""
     try:
-        return optimize_gait(gait, speed, robot=spec, c_P=c_P, mu=mu, degree=settings.degree,
-                             nodes=settings.nodes, clearance=settings.clearance,
-                             min_flight=settings.min_flight)  # fmt: skip
+        return optimize_gait(gait, speed, robot=spec, c_P=c_P, mu=mu,
+                             **dataclasses.asdict(settings))  # fmt: skip
     except OptimizationFailed as exc:
         if exc.best is None:
             raise
         return exc.best
 
 
-__all__ = ["optimize_collocation", "problem_for", "refined_values"]
+__all__ = ["Options", "optimize_collocation", "problem_for", "refined_values"]

@@ -123,14 +123,18 @@ class Phase:
             self.nlp.constrain(f"{self.name} defect {what} (Simpson)", integral, 0, 0, scale)
             self.nlp.constrain(f"{self.name} defect {what} (Hermite)", hermite, 0, 0, scale)
 
-    def constrain_energy(self, c_P: ca.SX) -> ca.SX:
-        """sigma >= c_P u^2 + u qdot (eq. 6 exact through the slacks); returns the phase's
-        mean electric power [W], its energy by Simpson's rule over the duration: linear in
-        the slacks (the energy is T times it)."""
+    def constrain_energy(self, c_P: ca.SX, braking_cost: float = 0.0) -> ca.SX:
+        """sigma >= c_P u^2 + u qdot = P (eq. 6 exact through the slacks); returns the
+        phase's mean cost power [W] by Simpson's rule (its energy is T times it): of
+        max(P, 0) + k max(-P, 0) = (1 + k) sigma - k P at the optimum (sigma = max(P, 0)
+        there), k = ``braking_cost`` (ProblemSettings; 0 is eq. 6, linear in the slacks)."""
         power = c_P * self.u**2 + self.u * self.joint_rates
         self.nlp.constrain(f"{self.name} slack >= electric power", self.sigma - power,
                            scale=self.power_unit)  # fmt: skip
-        return ca.sum1(mesh.simpson(self.sigma, ca.DM(self.fractions).T))
+        integrand = self.sigma if braking_cost == 0 else (1 + braking_cost) * self.sigma
+        if braking_cost:
+            integrand = integrand - braking_cost * power
+        return ca.sum1(mesh.simpson(integrand, ca.DM(self.fractions).T))
 
     def constrain_friction(self, mu: ca.SX) -> None:
         """mu F_z - |F_x| >= 0 at every point (stance)."""

@@ -46,19 +46,20 @@ class _Record:
         return dict(self.values)
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
+    """x with NumPy arrays and scalars as lists and Python numbers (for a gait file)."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.floating | np.integer):
         return x.item()
     if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
+        return {k: jsonable(v) for k, v in x.items()}
     return x
 
 
 def walking_gait(
     problem, solution: Solution, *, speed: float, c_P: float, mu: float,
-    urdf_given: str | None = None, mesh_record: dict | None = None,
+    urdf_given: str | None = None,
 ) -> Gait:  # fmt: skip
     """The walking gait of a solved :class:`~.walking.WalkingCollocation`."""
     robot = problem.robot
@@ -106,10 +107,11 @@ def walking_gait(
         "max_defect": float(np.abs(out["defects"]).max()),
         "free_phase": problem.free_phase,
         "max_torque_rate": problem.max_torque_rate,
-        **(mesh_record or {}),
+        "braking_cost": problem.options.braking_cost,
+        "virtual_degree": problem.options.virtual_degree,
     }
     return assemble(
-        "walking", problem, _Record(_jsonable(record)), solution, speed=speed, c_P=c_P,
+        "walking", problem, _Record(jsonable(record)), solution, speed=speed, c_P=c_P,
         mu=mu, urdf_given=urdf_given, reasons=reasons, metrics=metrics,
         trajectory=trajectory, cot_quadrature=float(out["cot"]),
     )  # fmt: skip

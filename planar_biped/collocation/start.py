@@ -12,6 +12,7 @@ import numpy as np
 
 from planar_biped.collocation import mesh
 from planar_biped.gait import Gait
+from planar_biped.hzd.bezier import fit_bezier
 
 
 def _at(t: np.ndarray, y: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -41,6 +42,22 @@ def stance_values(problem, gait: Gait, c_P: float) -> dict[str, np.ndarray]:
     }
 
 
+def virtual_alpha(gait: Gait, degree: int, c_b: np.ndarray) -> np.ndarray:
+    """Bézier coefficients (4 x (degree + 1)) [rad] of a walking gait's joints in
+    s = (theta - theta+) / (theta- - theta+), theta = pitch + c_b . q_b: its own when of
+    that degree, else fitted."""
+    alpha = np.asarray(gait.parameters.get("alpha", []), dtype=float)
+    if alpha.shape == (4, degree + 1):
+        return alpha
+    q = gait.trajectory.q
+    theta = q[:, 2] + q[:, 3:] @ c_b
+    s = (theta - theta[0]) / (theta[-1] - theta[0])
+    return fit_bezier(q[:, 3:].T, s, degree)
+
+
 def guess_from_gait(problem, gait: Gait, c_P: float) -> np.ndarray:
     """The NLP's variable vector from a sampled gait of the same kind."""
-    return problem.nlp.pack(stance_values(problem, gait, c_P))
+    values = stance_values(problem, gait, c_P)
+    if problem.options.virtual_degree is not None:
+        values["virtual_alpha"] = virtual_alpha(gait, problem.options.virtual_degree, problem.c_b)
+    return problem.nlp.pack(values)

@@ -31,8 +31,11 @@ from planar_biped.collocation.kernels import (
     walking_impact_kernel,
 )
 from planar_biped.collocation.phases import Phase
+from planar_biped.collocation.sampling import walking_gait
 from planar_biped.defaults import MIN_IMPULSE, MIN_LIFTOFF_SPEED, MIN_STEP, MIN_THETA_DOT
+from planar_biped.errors import BadInput
 from planar_biped.gaits.stance import clearance
+from planar_biped.hzd.bezier import bezier
 from planar_biped.hzd.phase import phase_weights
 from planar_biped.model.functions import RobotFunctions
 from planar_biped.model.robot import Robot
@@ -55,17 +58,20 @@ class WalkingCollocation:
         robot: Robot,
         *,
         fractions: np.ndarray,
-        clearance: float,
-        free_phase: bool = False,
-        max_torque_rate: float | None = None,
+        options,
         functions: RobotFunctions | None = None,
     ) -> None:
+        """``options``: :class:`~.optimize.Options` (clearance [m], torque rate bound
+        [N m/s], braking cost, ``free_phase``, ``virtual_degree``)."""
         self.robot = robot
         self.fractions = np.asarray(fractions, dtype=float)
         self.intervals = len(self.fractions)
-        self.swing_clearance = clearance
-        self.free_phase = free_phase
-        self.max_torque_rate = max_torque_rate
+        self.options = options
+        self.swing_clearance = options.clearance
+        self.free_phase = options.free_phase
+        self.max_torque_rate = options.max_torque_rate
+        if options.free_phase and options.virtual_degree is not None:
+            raise BadInput("virtual constraints need the phase theta monotone: no free_phase")
         self.functions = functions or RobotFunctions(robot)
         self.units = Scales.of(robot)
         self.c_b = phase_weights(robot)
@@ -83,14 +89,22 @@ class WalkingCollocation:
         self.phases = [stance]
         stance.constrain_dynamics()
         stance.constrain_friction(mu)
-        mean_power = stance.constrain_energy(c_P)  # [W]
+        mean_power = stance.constrain_energy(c_P, self.options.braking_cost)  # [W]
         if self.max_torque_rate is not None:
             stance.constrain_torque_rate(self.max_torque_rate)
         theta = stance.q[0, :] + ca.DM(self.c_b).T @ stance.q[1:, :]
         theta_dot = stance.v[0, :] + ca.DM(self.c_b).T @ stance.v[1:, :]
-        if not self.free_phase:
+        if self.free_phase:
+            s = ca.DM(mesh.phase_of_points(stance.fractions)).T
+        else:  # theta+ and the span lifted: s couples every point with two scalars only
             nlp.constrain("theta_dot > 0", theta_dot, MIN_THETA_DOT * units.rate, scale=units.rate)
-        self._constrain_swing(nlp, stance, theta)
+            theta_plus = nlp.lift("theta_plus", theta[0])
+            span = nlp.lift("theta_span", theta[-1] - theta[0], lower=1e-3)
+            s = (theta - theta_plus) / span
+        self._constrain_swing(nlp, stance, s)
+        if self.options.virtual_degree is not None:
+            self._constrain_virtual(nlp, stance, s, theta_dot, span,
+                                    self.options.virtual_degree)  # fmt: skip
         impact = self._impact(nlp, stance, mu)
         step_length = impact["foot1"][0]
         nlp.constrain("step length > 0", step_length, MIN_STEP * units.length, scale=units.length)
@@ -114,19 +128,28 @@ class WalkingCollocation:
         nlp.build()
         self.nlp = nlp
 
-    def _constrain_swing(self, nlp: NLP, stance: Phase, theta: ca.SX) -> None:
+    def _constrain_swing(self, nlp: NLP, stance: Phase, s: ca.SX) -> None:
         """The swing foot above the clearance profile at the interior points, on the ground
-        at the last (touchdown); the phase s = (theta - theta+) / (theta- - theta+)."""
+        at the last (touchdown), at the phase s (1, 2 N + 1) of each point."""
         height = stance.term("foot1")[1, :]
-        if self.free_phase:
-            s = ca.DM(mesh.phase_of_points(stance.fractions)).T
-        else:  # theta+ and the span lifted: s couples every point with two scalars only
-            theta_plus = nlp.lift("theta_plus", theta[0])
-            span = nlp.lift("theta_span", theta[-1] - theta[0], lower=1e-3)
-            s = (theta - theta_plus) / span
         above = height[1:-1] - clearance(s[1:-1], self.swing_clearance)
         nlp.constrain("swing foot above ground", above, scale=self.units.length)
         nlp.constrain("swing foot touches down", height[-1], 0, 0, scale=self.units.length)
+
+    @staticmethod
+    def _constrain_virtual(nlp: NLP, stance: Phase, s, theta_dot, span, degree: int) -> None:
+        """q_b = h_d(alpha, s) and qdot_b = dh_d/ds sdot (paper eq. 2) at the knots, alpha
+        (4 x (degree + 1)) [rad] free: the Bézier problem of that degree transcribed in
+        time. The torques are then fixed by the dynamics, and IPOPT reaches the Bézier
+        optimum's cost without meeting its tolerance (at the midpoints too, the joints
+        would be over-determined)."""
+        alpha = nlp.variable("virtual_alpha", 4, degree + 1, -np.pi, np.pi)
+        rate = stance.units.rate
+        for k in range(0, stance.n_points, 2):
+            h, dh, _ = bezier(alpha, s[k])
+            nlp.constrain("virtual constraints q_b = h_d(s)", stance.q[1:, k] - h, 0, 0)
+            nlp.constrain("virtual constraints qdot_b = dh_d/ds sdot",
+                          stance.v[1:, k] - dh * theta_dot[k] / span, 0, 0, scale=rate)  # fmt: skip
 
     def _impact(self, nlp: NLP, stance: Phase, mu: ca.SX) -> dict[str, ca.SX]:
         """The impact of foot 1 at the last point, its admissibility and periodicity."""
@@ -151,6 +174,10 @@ class WalkingCollocation:
         nlp.constrain("periodic v (legs relabelled)", stance.v[:, 0] - v_next, 0, 0,
                       scale=units.rate)  # fmt: skip
         return impact
+
+    def gait_of(self, solution, **sample):
+        """The :class:`~planar_biped.gait.Gait` of a solution (:func:`.sampling.walking_gait`)."""
+        return walking_gait(self, solution, **sample)
 
     def output_values(self, x: np.ndarray, speed: float, c_P: float, mu: float) -> dict:
         """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
