@@ -5,6 +5,7 @@
 a session of its own, so that neither writing the C (:func:`planar_biped.nlp.c_source.generated`:
 1-2 s of Python for a gait's kernels) nor compiling it holds up the solves. It
 
+- lowers its priority by ``nice`` (a background build: the solves keep their CPUs);
 - writes each function's C, the largest first, and compiles it to an object while it writes
   the next, at most ``cpus`` compilers at a time, the largest first,
   each in a process group of its own, killed whole (the compiler and its cc1 and as) when it
@@ -32,6 +33,7 @@ from pathlib import Path
 
 POLL = 0.02  # [s] between two looks at the running compilers
 DIGITS = 32  # hex digits of the content's sha256 in a library's file name
+SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)  # those that stop a build
 
 
 class Failed(Exception):
@@ -42,10 +44,17 @@ class Stopped(BaseException):
     """A signal asked this build to stop."""
 
 
+STARTING: list[bool] = []  # a compiler is being started (a signal waits for its record)
+DEFERRED: list[int] = []  # the signal that came meanwhile
+
+
 def _stop(signum, _frame) -> None:
     """The first signal stops the build; the cleanup after it is not interrupted again."""
-    for other in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+    for other in SIGNALS:
         signal.signal(other, signal.SIG_IGN)
+    if STARTING:
+        DEFERRED.append(signum)
+        return
     raise Stopped(signum)
 
 
@@ -69,6 +78,17 @@ class Compilers:
 
     def start(self, args: list[str], target: Path) -> None:
         log = target.with_suffix(".log")
+        # a signal between the fork and the bookkeeping would leave a compiler nobody kills:
+        # it is raised once the compiler is recorded
+        STARTING.append(True)
+        try:
+            self._start(args, target, log)
+        finally:
+            STARTING.clear()
+            if DEFERRED:
+                raise Stopped(DEFERRED[0])
+
+    def _start(self, args: list[str], target: Path, log: Path) -> None:
         with open(log, "wb") as err:
             try:
                 process = subprocess.Popen([*self.command, *args], stdin=subprocess.DEVNULL,
@@ -116,6 +136,8 @@ class Compilers:
 
 def build(plan: dict, folder: Path, parent: int) -> None:
     """Every library of ``plan`` (``build.json``) built and moved into the cache."""
+    if plan.get("nice"):  # in the background: the solves first (the compilers inherit it)
+        os.nice(int(plan["nice"]))
     compilers = Compilers(plan["compiler"], float(plan["timeout"]))
     cache = Path(plan["cache"])
     queue = sorted(((lib, obj) for lib, spec in enumerate(plan["libraries"])
@@ -172,7 +194,7 @@ def main(argv: list[str]) -> int:
     remove FOLDER."""
     folder, parent = Path(argv[0]), int(argv[1])
     sys.path.insert(0, argv[2])  # the package, for its C generator
-    for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+    for signum in SIGNALS:
         signal.signal(signum, _stop)
     error: str | None = None
     try:

@@ -156,9 +156,10 @@ def building(stem: str) -> bool:
 
 class Build:
     """One builder process building libraries (``jobs``: (functions, stem) each); the stems
-    another process is building are left out (:attr:`stems`)."""
+    another process is building are left out (:attr:`stems`). ``nice``: the builder's and
+    its compilers' priority lowered by that much (a build in the background)."""
 
-    def __init__(self, jobs: list[tuple[list[ca.Function], str]]) -> None:
+    def __init__(self, jobs: list[tuple[list[ca.Function], str]], *, nice: int = 0) -> None:
         command, limit = compiler(), timeout()
         if shutil.which(command[0]) is None:
             raise Unusable(f"no C compiler {command[0]!r} found (CC names it, default gcc)")
@@ -186,7 +187,7 @@ class Build:
             self.stems = [lib["stem"] for lib in libraries]
             self.weights = {o["c"]: o["weight"] for lib in libraries for o in lib["objects"]}
             plan = {"cache": str(folder), "compiler": command, "timeout": limit,
-                    "cpus": _cpus(), "libraries": libraries}  # fmt: skip
+                    "cpus": _cpus(), "libraries": libraries, "nice": nice}  # fmt: skip
             (self.folder / "build.json").write_text(json.dumps(plan))
             if libraries:
                 self.process = subprocess.Popen(
@@ -244,7 +245,7 @@ class Build:
             with contextlib.suppress(OSError):
                 os.killpg(self.process.pid, signal.SIGTERM)
             try:
-                self.process.wait(5.0)
+                self.process.wait(20.0)
             except subprocess.TimeoutExpired:
                 with contextlib.suppress(OSError):
                     os.killpg(self.process.pid, signal.SIGKILL)

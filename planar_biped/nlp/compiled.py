@@ -48,6 +48,7 @@ from planar_biped.progress import Meter, clock
 
 SUFFIXES = ("", "_jac", "_hess")  # the library's value, Jacobian and Hessian functions
 RATE = 12000.0  # C operations (SX instructions) gcc -O0 builds per second and CPU, about
+NICE = 10  # a background build's lower priority: the solves keep their CPUs
 _noticed: set[str] = set()
 _builds: list[cache.Build] = []
 _pending: set[str] = set()  # stems being built, here or by another process
@@ -181,7 +182,7 @@ def _start(jobs: list[tuple[list[ca.Function], str]], kind: str) -> None:
     """A build of ``jobs`` started, with one line saying what it builds and for how long."""
     stems = [stem for _, stem in jobs]
     try:
-        build = cache.Build(jobs)
+        build = cache.Build(jobs, nice=0 if mode() == "wait" else NICE)
     except cache.Unusable as exc:
         _given_up.update(stems)
         _notice(f"{exc}; using uncompiled kernels")
