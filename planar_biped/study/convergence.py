@@ -169,6 +169,9 @@ def run_convergence(
                            progress=progress)  # fmt: skip
         doc["settings"].append(_row(setting, result, out / setting.name))
         write_convergence(out, doc)
+    from planar_biped.study.claims_table import write_claims
+
+    write_claims(out, doc, robot, "planar-biped convergence")
     if collocation:
         from planar_biped.study.convergence_limit import collocation_limit
 
