@@ -53,11 +53,18 @@ def phase_of_points(fractions: np.ndarray) -> np.ndarray:
     return out
 
 
+def _split(x):
+    """(each interval's first point, midpoint, last point) of (rows, 2 N + 1) values, each
+    (rows, N). (Explicit indices: CasADi reads x[:, 0:-1:2] of a one-row matrix as x[0].)"""
+    n = x.shape[1]
+    return x[:, list(range(0, n - 1, 2))], x[:, list(range(1, n, 2))], x[:, list(range(2, n, 2))]
+
+
 def defects(x: ca.SX, f: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
     """(HS-1, HS-2) of states x and rates f ((n, 2 N + 1) each) with interval lengths h [s]
     ((1, N) or a scalar): two (n, N) arrays of defects, in the state's unit."""
-    i, m, j = x[:, 0:-1:2], x[:, 1::2], x[:, 2::2]
-    fi, fm, fj = f[:, 0:-1:2], f[:, 1::2], f[:, 2::2]
+    i, m, j = _split(x)
+    fi, fm, fj = _split(f)
     H = ca.repmat(h, x.shape[0], 1) if h.shape[0] == 1 and h.shape[1] > 1 else h
     integral = j - i - H / 6 * (fi + 4 * fm + fj)
     hermite = m - (i + j) / 2 - H / 8 * (fi - fj)
@@ -67,13 +74,13 @@ def defects(x: ca.SX, f: ca.SX, h: ca.SX) -> tuple[ca.SX, ca.SX]:
 def simpson(y: ca.SX, h: ca.SX) -> ca.SX:
     """int y dt over the phase by Simpson's rule per interval, y (rows, 2 N + 1), h the
     interval lengths (1, N) [s]: (rows, 1)."""
-    i, m, j = y[:, 0:-1:2], y[:, 1::2], y[:, 2::2]
+    i, m, j = _split(y)
     return (i + 4 * m + j) @ (h.T / 6)
 
 
 def rate_at_knots(u: ca.SX) -> tuple[ca.SX, ca.SX]:
     """(h du/dt at each interval's start, at its end) of the quadratic control (rows, N)."""
-    i, m, j = u[:, 0:-1:2], u[:, 1::2], u[:, 2::2]
+    i, m, j = _split(u)
     return -3 * i + 4 * m - j, i - 4 * m + 3 * j
 
 
