@@ -96,6 +96,7 @@ def validate(args: argparse.Namespace) -> int:
     options = {
         "steps": args.steps,
         "delay": args.delay,
+        "compensate": args.compensate,
         "push": _push(args.push) if args.push else None,
         "mass_scale": trunk,
         "segment_mass": links,
@@ -184,6 +185,11 @@ def _validate_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
         "--converge", action="store_true", help="rerun at 5e-5 s, solref 1.25e-4 s and compare"
     )
     p.add_argument("--delay", type=_seconds, default=0.0, help="torque delay [s] (default 0)")
+    p.add_argument(
+        "--compensate",
+        action="store_true",
+        help="delay compensation: torques computed at the state predicted one delay ahead",
+    )
     p.add_argument("--push", metavar="IMPULSE[@STEP]", help="push [N s] at mid-stance of STEP")
     p.add_argument("--mass-error", metavar="E|LINK=E,...", help="relative plant mass error")
     p.add_argument("--noise", metavar="SQ[,SV]", help="sensor noise std on q [rad], v [rad/s]")

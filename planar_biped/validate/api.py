@@ -63,6 +63,7 @@ def validate_gait(
     steps: int = 20,
     contact: ContactSettings | None = None,
     delay: float = 0.0,
+    compensate: bool = False,
     push: Push | None = None,
     mass_scale: float = 1.0,
     segment_mass: dict[str, float] | None = None,
@@ -77,7 +78,9 @@ def validate_gait(
     ``contact``: timestep [s], solref (contact time constant [s], damping ratio), solimp
     (default :class:`ContactSettings`: 2e-4 s, solref 5e-4 s, which put the 2 m/s gaits'
     period within 1 % of the file's); mu is the gait's. Plant errors:
-    ``delay`` [s] on the torques, ``push`` (impulse at mid-stance of a step),
+    ``delay`` [s] on the torques (``compensate``: the controller predicts the state one
+    delay ahead on its nominal model and computes the torque there), ``push`` (impulse at
+    mid-stance of a step),
     ``mass_scale`` on the URDF's root link (trunk) mass and inertia, ``segment_mass`` other
     links' factors by name, ``noise`` the standard deviations of Gaussian sensor noise on
     q [m, rad] and v [m/s, rad/s] (seeded by ``seed``). ``epsilon`` [s] the controller's
@@ -109,6 +112,7 @@ def validate_gait(
         push=push,
         noise=noise,
         seed=seed,
+        compensate=compensate,
         trace_every=max(1, round(1e-3 / contact.timestep)) if trace else 0,
     )
     q0, v0 = np.array(gait.trajectory.q[0]), np.array(gait.trajectory.v[0])
@@ -123,6 +127,7 @@ def validate_gait(
         settings={
             "contact": contact.to_dict(),
             "delay": delay,
+            "compensate": compensate,
             "push": None if push is None else vars(push),
             "mass_scale": scales,
             "noise": list(noise),

@@ -34,7 +34,7 @@ from planar_biped.validate.robustness import (
     run_case,
 )
 
-SHOWN = ("nominal", "delay", "push", "mass", "noise", "epsilon")  # the table's kinds
+SHOWN = ("nominal", "delay", "compensated delay", "push", "mass", "noise", "epsilon")
 
 
 def _key(case: Case) -> dict[str, Any]:
@@ -205,6 +205,7 @@ class RobustnessReport:
         title = f"{self.gait} {self.speed:g} m/s"
         for ax, kind, label, scale in (
             (axes[0], "delay", "torque delay [ms]", 1e3),
+            (axes[0], "compensated delay", "torque delay [ms]", 1e3),
             (axes[1], "push", "push at mid-stance [N s]", 1.0),
         ):
             pts = sorted(
@@ -212,9 +213,11 @@ class RobustnessReport:
                 for r in rows
                 if r["kind"] in (kind, "nominal")
             )
-            ax.plot(*zip(*pts, strict=True), "o-")
+            ax.plot(*zip(*pts, strict=True), "o-", label="paper's controller" if kind == "delay"
+                    else "delay compensated" if kind != "push" else None)  # fmt: skip
             ax.axhline(steps, color="k", ls="--", lw=0.8)
             ax.set(xlabel=label, ylabel="steps survived", title=title, ylim=(0, steps + 1))
+        axes[0].legend()
         pts = [
             (r["eigenvalue"], r["recovery"], r["value"])
             for r in rows

@@ -12,9 +12,17 @@ F the ground force on the foot [N], world x and z); flight is ``M a + h = S u``.
 exactly as :func:`planar_biped.sim.controller.stance_control` does on Pinocchio. The file's
 constraints are written for leg 0 on the ground; with leg 1 on the ground the state is
 relabelled (the leg-swap matrix P, an involution) and the torques mapped back.
+
+Delay compensation (a variant, not the paper's): when the plant gets each torque ``delay``
+seconds after it is computed, :meth:`NominalController.predict` runs the nominal model
+forward over the delay under the torques already sent, and the torque is computed at that
+predicted state, the state the plant will be in when it applies it.
 """
 
 from __future__ import annotations
+
+import itertools
+import math
 
 import numpy as np
 
@@ -27,6 +35,7 @@ from planar_biped.sim.controller import FlightConstraints, PDGains, StanceConstr
 from planar_biped.validate.model import MujocoBiped
 
 ACTUATION = np.vstack([np.zeros((3, 4)), np.eye(4)])  # S (7x4): joint torques -> forces
+PREDICTION_STEP = 2e-3  # [s] the longest substep of the delay compensation's prediction
 
 
 def kkt_affine(
@@ -108,3 +117,75 @@ class NominalController:
         y, y_dot, H, b = self.flight_constraints.output_terms(P @ q, P @ v, t)
         u_relabelled = self._torque(y, y_dot, H, b, sol[:, 0], sol[:, 1:])
         return P[3:, 3:] @ u_relabelled, float(np.abs(y).max())
+
+    # ---- delay compensation --------------------------------------------------------------
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, leg: int, u: np.ndarray, flight: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(a (7,) [m/s^2, rad/s^2], F (2,) [N] on ``leg``'s foot, zero in flight) of the
+        nominal model under torques u (4,) [N m], stance foot pinned unless ``flight``."""
+        nom = self.nominal
+        nom.update(q, v)
+        M, h = nom.mass_matrix(), nom.bias()
+        if flight:
+            return np.linalg.solve(M, ACTUATION @ u - h), np.zeros(2)
+        a0, A, F0, B = kkt_affine(M, h, nom.foot_jacobian(leg), nom.foot_drift(leg))
+        return a0 + A @ u, F0 + B @ u
+
+    def impact(self, q: np.ndarray, v: np.ndarray, leg: int) -> np.ndarray:
+        """v after a rigid inelastic impact of ``leg``'s foot on the nominal model,
+        M (v+ - v) = J^T Lambda, J v+ = 0 (the identity once the foot is at rest)."""
+        nom = self.nominal
+        nom.update(q, v)
+        M, J = nom.mass_matrix(), nom.foot_jacobian(leg)
+        MiJt = np.linalg.solve(M, J.T)
+        return v - MiJt @ np.linalg.solve(J @ MiJt, J @ v)
+
+    def predict(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        leg: int,
+        flight_t: float | None,
+        queued: np.ndarray,
+        dt: float,
+        *,
+        running: bool,
+        substep: float = PREDICTION_STEP,
+    ) -> tuple[np.ndarray, np.ndarray, int, float | None, np.ndarray]:
+        """The hybrid state one delay ahead, and the ground force now.
+
+        The nominal model runs from (q, v) under the ``queued`` torques (n x 4, one per time
+        step ``dt`` [s]: what the plant still gets before a torque computed now), in
+        substeps of at most ``substep`` [s] (semi-implicit Euler), with the events of the
+        loop: a touchdown (the swing foot at z <= 0, past mid-stance or in flight) is a rigid
+        impact (:meth:`impact`) and swaps the stance leg; a running lift-off (F_z <= 0 past
+        mid-stance) starts the flight. Stance starts from the rigid impact's velocity (just
+        after a touchdown the plant's soft impact is still under way). Returns (q, v, stance
+        leg, t since lift-off [s] or None in stance) ahead, and F (2,) [N] on the stance foot
+        at (q, v) under the torque applied now (``queued[0]``)."""
+        n = len(queued)
+        edges = np.linspace(0, n, max(1, math.ceil(n * dt / substep)) + 1).round().astype(int)
+        q, v = q.copy(), v.copy()
+        if flight_t is None:
+            v = self.impact(q, v, leg)
+        force = None
+        for i0, i1 in itertools.pairwise(edges):
+            if i1 <= i0:
+                continue
+            h = (i1 - i0) * dt
+            a, F = self.acceleration(q, v, leg, queued[i0:i1].mean(axis=0), flight_t is not None)
+            if force is None:
+                force = F
+            elif running and flight_t is None and F[1] <= 0.0 and self.phase(q, leg) > 0.5:
+                flight_t = 0.0
+                a, _ = self.acceleration(q, v, leg, queued[i0:i1].mean(axis=0), True)
+            v = v + h * a
+            q = q + h * v
+            flight_t = None if flight_t is None else flight_t + h
+            self.nominal.kinematics(q)
+            ended = flight_t is not None if running else self.phase(q, leg) > 0.5
+            if ended and self.nominal.foot_position(1 - leg)[1] <= 0.0:
+                leg, flight_t = 1 - leg, None
+                v = self.impact(q, v, leg)
+        return q, v, leg, flight_t, np.zeros(2) if force is None else force

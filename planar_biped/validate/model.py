@@ -194,6 +194,12 @@ class MujocoBiped:
         mujoco.mj_comVel(m, d)
         mujoco.mj_rne(m, d, 0, d.qfrc_bias)
 
+    def kinematics(self, q: np.ndarray) -> None:
+        """Positions only (feet, sites) at q; cheaper than :meth:`update`."""
+        mujoco = require_mujoco()
+        self.data.qpos[self.index] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
     def mass_matrix(self) -> np.ndarray:
         """M (7x7) [kg, kg m, kg m^2] at the updated state."""
         mujoco = require_mujoco()

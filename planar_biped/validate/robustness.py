@@ -4,7 +4,9 @@ Each case varies one thing from the nominal run (:func:`~planar_biped.validate.a
 validate_gait` at the default contact and epsilon): a torque delay [s], a horizontal push
 [N s] on the trunk at mid-stance of step ``push_step``, a trunk-mass error (factor on its
 mass and inertia), sensor noise (standard deviation on q [m, rad]; ten times it on v
-[m/s, rad/s]), or the controller's epsilon [s] with the push of ``RECOVERY_PUSH`` N s. A
+[m/s, rad/s]), the controller's epsilon [s] with the push of ``RECOVERY_PUSH`` N s, or a
+torque delay [s] that the controller compensates (it computes each torque at the state its
+nominal model predicts one delay ahead: a variant, not the paper's controller). A
 push's *recovery* is the number of steps after it until every later step's duration is
 within ``RECOVERED`` of the unperturbed run's at the same epsilon. Each epsilon also gets
 the Pinocchio closed loop's dominant Poincaré |eigenvalue| and how many steps
@@ -28,6 +30,7 @@ from planar_biped.validate.model import ContactSettings
 from planar_biped.validate.run import Push
 
 DELAYS = (1e-3, 2e-3, 3e-3, 5e-3, 10e-3, 20e-3)  # [s]
+COMPENSATED_DELAYS = (10e-3, 20e-3, 30e-3)  # [s] with the controller's delay compensation
 PUSHES = (-20.0, -10.0, -5.0, 5.0, 10.0, 20.0)  # [N s], + forward
 MASS_SCALES = (0.9, 0.95, 1.05, 1.1)  # trunk mass and inertia factors
 NOISES = (1e-4, 1e-3)  # [m, rad] on q; ten times it [m/s, rad/s] on v
@@ -41,6 +44,7 @@ UNITS = {
     "mass": "x trunk",
     "noise": "rad",
     "epsilon": "s",
+    "compensated delay": "s",
 }
 
 
@@ -73,6 +77,7 @@ def cases(gait: Gait, *, steps: int, contact: ContactSettings, push_step: int) -
     spec += [("epsilon", x) for x in EPSILONS]
     spec += [("baseline", x) for x in EPSILONS if x != DEFAULT_EPSILON]
     spec += [("poincare", x) for x in EPSILONS]
+    spec += [("compensated delay", x) for x in COMPENSATED_DELAYS]
     return [Case(k, float(v), d, steps, contact, push_step) for k, v in spec]
 
 
@@ -80,6 +85,8 @@ def _options(case: Case) -> dict[str, Any]:
     kind, value = case.kind, case.value
     if kind == "delay":
         return {"delay": value}
+    if kind == "compensated delay":
+        return {"delay": value, "compensate": True}
     if kind == "push":
         return {"push": Push(impulse=value, step=case.push_step)}
     if kind == "mass":

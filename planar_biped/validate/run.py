@@ -11,7 +11,8 @@ Events, judged on the measured state each time step (timestep dt [s]):
   interpolated like a touchdown.
 
 Perturbations of the plant only (the controller keeps the nominal model): a torque delay
-(the plant gets the torque computed ``delay`` [s] before), a push (a horizontal force
+(the plant gets the torque computed ``delay`` [s] before), optionally compensated
+(the torque computed at the nominal model's prediction one delay ahead), a push (a horizontal force
 impulse [N s] on the trunk's centre of mass, spread over ``duration`` [s], from mid-stance
 s = 0.5 of a given step), and mass errors (a :class:`MujocoBiped` built with ``mass_scale``);
 and sensor noise on the state the controller sees (its phase and the lift-off it predicts
@@ -133,6 +134,7 @@ class MujocoLoop:
         push: Push | None = None,
         noise: tuple[float, float] = (0.0, 0.0),
         seed: int = 0,
+        compensate: bool = False,
         trace_every: int = 0,
     ) -> None:
         self.plant, self.ctrl, self.running = plant, controller, running
@@ -143,6 +145,8 @@ class MujocoLoop:
         self.effort = float(np.max(robot.effort_limits))  # [N m]
         self.leg_length = float(sum(robot.segment_lengths()[0]))
         self.delay_steps = round(delay / self.dt)
+        self.compensate = compensate and self.delay_steps > 0
+        self.buffer: deque = deque(maxlen=self.delay_steps + 1)  # torques sent, oldest first
         self.noise = (float(noise[0]), float(noise[1]))
         self.rng = np.random.default_rng(seed)
         self.n_average = max(1, round(AVERAGE / self.dt))
@@ -154,11 +158,28 @@ class MujocoLoop:
 
     # ---- commands ----------------------------------------------------------------------
     def _command(self, q, v, leg, flight_t):
-        """(u, predicted F or None, max |y|) for the current phase."""
+        """(u, F or None, max |y|) for the current phase; F the stance foot's force [N] the
+        nominal model predicts now. With delay compensation u is computed at the state one
+        delay ahead (:meth:`NominalController.predict`)."""
+        if self.compensate and self.buffer:
+            q, v, ahead, flight_ahead, F = self.ctrl.predict(
+                q, v, leg, flight_t, self._queued(), self.dt, running=self.running
+            )
+            if flight_ahead is None:
+                u, _, y = self.ctrl.stance(q, v, ahead)
+                return u, (F if flight_t is None else None), y
+            u, y = self.ctrl.flight(q, v, ahead, flight_ahead)
+            return u, (F if flight_t is None else None), y
         if flight_t is None:
             return self.ctrl.stance(q, v, leg)
         u, y = self.ctrl.flight(q, v, leg, flight_t)
         return u, None, y
+
+    def _queued(self) -> np.ndarray:
+        """The torques (delay_steps x 4) the plant gets from now on, before one sent now
+        (at the start, the first torque sent, held until the buffer fills)."""
+        b = list(self.buffer)
+        return np.array([b[0]] * (self.delay_steps + 1 - len(b)) + b[1:])
 
     def _push_force(self, t: float, push_start: float | None) -> float:
         if push_start is None or not push_start <= t < push_start + self.push.duration:
@@ -228,7 +249,8 @@ class MujocoLoop:
         self._steps: list[StepResult] = []
         ring: deque = deque(maxlen=self.n_average)  # foot forces of the last 1 ms
         ring_sum = np.zeros((2, 2))
-        buffer: deque = deque(maxlen=self.delay_steps + 1)
+        buffer = self.buffer
+        buffer.clear()
         acc = None
         prev = None  # (t, swing foot (x, z), predicted F_z) at the previous time step
         while len(self._steps) < steps:

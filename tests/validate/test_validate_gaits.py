@@ -86,3 +86,14 @@ def test_cli_validate_a_20_ms_delay_exits_1(tmp_path, capsys):
     path = save_gait(optimal_gait("walking", 2.0), tmp_path / "w.json")
     assert main(["validate", str(path), "--steps", "3", "--delay", "0.02"]) == 1
     assert "verdict: falls" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_delay_compensation_keeps_walking_under_a_20_ms_delay():
+    """The same 20 ms delay that makes the paper's controller fall within 2 steps: with the
+    torque computed at the state the nominal model predicts 20 ms ahead, walking goes 4 of
+    4 steps within 3 % of the file's speed and period (a variant, not the paper's)."""
+    report = validate_gait(optimal_gait("walking", 2.0), steps=4, delay=0.02, compensate=True)
+    assert report.survived == 4, report.failure
+    dev = report.deviations()
+    assert abs(dev["speed"]) < 0.03 and abs(dev["period"]) < 0.03, dev
