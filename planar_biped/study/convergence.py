@@ -19,7 +19,8 @@ u_i^2 + u_i qdot_i, the share of the step spent braking hard (some joint at P_i 
 |u_i| >= half the gait's peak torque) and the largest torque rate within a phase [N m/s].
 Beside them, the collocation limit (free torques in time,
 :func:`planar_biped.collocation.optimize.optimize_collocation`) where it solves. Writes
-``DIR/convergence.json`` after every setting, and the figures.
+``DIR/convergence.json``, its tables ``DIR/convergence.md`` and the figures after every
+setting, and ``DIR/claims.md`` (:mod:`planar_biped.study.claims_table`) after the sweeps.
 """
 
 from __future__ import annotations
@@ -181,9 +182,12 @@ def run_convergence(
 
 
 def write_convergence(out: Path, doc: dict) -> None:
-    """convergence.json and the two figures (transition against degree with the collocation
-    limit; the Fig. 3a curves per stance degree)."""
+    """convergence.json, its tables (convergence.md) and the two figures (transition against
+    degree with the collocation limit; the Fig. 3a curves per stance degree)."""
+    from planar_biped.study.convergence_report import convergence_markdown
+
     atomic_write_text(out / "convergence.json", json.dumps(doc, indent=1) + "\n")
+    atomic_write_text(out / "convergence.md", convergence_markdown(doc, "planar-biped convergence"))
     from planar_biped.viz.convergence_plots import curves_figure, transition_figure
     from planar_biped.viz.plots import save_png
 
