@@ -36,15 +36,68 @@ def _check_warm(warm: Gait, gait: str, spec: RobotSpec, path: str) -> None:
         )
 
 
+def collocation_summary(gait: Gait) -> str:
+    """The mesh rule, the largest defect, the torques' peak rate and time at the effort limit,
+    theta's monotonicity and the fitted virtual constraints of a collocation gait."""
+    p = gait.parameters
+    change = p.get("mesh_change")
+    rule = "not checked" if change is None else f"change {100 * change:.3f} %"
+    at_limit = ", ".join(f"{k} {1e3 * v:.2f} ms" for k, v in p["effort_limit_time"].items() if v)
+    fit = p.get("fit_error")
+    return (
+        f"collocation: {p['N']} intervals, cot {p.get('cot_N')} at N and {p.get('cot_2N')} at "
+        f"2N ({rule}); largest defect {p['max_defect']:.2g}; peak torque rate "
+        f"{p['peak_torque_rate']:.3g} N m/s; at the effort limit: {at_limit or 'none'}; theta "
+        f"{'monotone' if p['theta_monotone'] else 'NOT monotone'}; virtual constraints: "
+        + ("none (theta not monotone)" if fit is None else f"Bézier degree {p['fit_degree']} in "
+           f"theta, fit error {fit:.2g} rad")
+    )  # fmt: skip
+
+
+def _check_method(args: argparse.Namespace) -> None:
+    """BadInput for an option that has no meaning for ``--method``."""
+    if args.method == "bezier":
+        given = [name for name, on in (("--intervals", args.intervals is not None),
+                                       ("--free-phase", args.free_phase)) if on]  # fmt: skip
+        if given:
+            raise BadInput(
+                f"{given[0]} has no meaning for --method bezier (use --method collocation)"
+            )
+        return
+    from planar_biped.collocation.optimize import DEFAULT_INTERVALS, check_collocation
+
+    check_collocation(args.gait, DEFAULT_INTERVALS if args.intervals is None else args.intervals)
+    if args.starts != 1:
+        raise BadInput("--starts has no meaning for --method collocation yet (it starts from the "
+                       "Bézier optimum; give --warm GAIT for another start)")  # fmt: skip
+
+
+def _solve(args: argparse.Namespace, spec: RobotSpec, c_P: float, settings, warm) -> Gait:
+    """The gait of ``--method``: the Bézier NLP, or the collocation from the Bézier optimum."""
+    if args.method == "collocation":
+        from planar_biped.collocation.optimize import DEFAULT_INTERVALS, optimize_collocation
+
+        intervals = DEFAULT_INTERVALS if args.intervals is None else args.intervals
+        return optimize_collocation(spec, args.gait, args.speed, settings=settings, c_P=c_P,
+                                    mu=args.mu, intervals=intervals, free_phase=args.free_phase,
+                                    warm_start=warm)  # fmt: skip
+    from planar_biped.gaits.optimize import optimize_gait
+
+    return optimize_gait(args.gait, args.speed, robot=spec, c_P=c_P, mu=args.mu,
+                         **dataclasses.asdict(settings), warm_start=warm,
+                         starts=args.starts)  # fmt: skip
+
+
 def optimize(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from planar_biped.defaults import DEFAULT_C_P
     from planar_biped.errors import OptimizationFailed
     from planar_biped.gait import load_gait, save_gait
-    from planar_biped.gaits.optimize import check_inputs, optimize_gait
+    from planar_biped.gaits.optimize import check_inputs
 
     check_inputs(args.speed, DEFAULT_C_P if args.cp is None else args.cp, args.mu)
+    _check_method(args)
     settings = problem_settings(args)
     if args.out is not None:
         check_writable(args.out, "--out")
@@ -54,18 +107,11 @@ def optimize(args: argparse.Namespace) -> int:
     warm = load_gait(args.warm) if args.warm else None
     if warm is not None:
         _check_warm(warm, args.gait, spec, args.warm)
-    print(f"optimizing {args.gait} at {args.speed} m/s for {args.robot} ...", file=sys.stderr)
+    method = "" if args.method == "bezier" else " by collocation"
+    print(f"optimizing {args.gait}{method} at {args.speed} m/s for {args.robot} ...",
+          file=sys.stderr)  # fmt: skip
     try:
-        gait = optimize_gait(
-            args.gait,
-            args.speed,
-            robot=spec,
-            c_P=c_P,
-            mu=args.mu,
-            **dataclasses.asdict(settings),
-            warm_start=warm,
-            starts=args.starts,
-        )
+        gait = _solve(args, spec, c_P, settings, warm)
     except OptimizationFailed as exc:
         if args.out and exc.best is not None:
             best = Path(args.out).with_suffix(".unconverged.json")
@@ -84,6 +130,8 @@ def optimize(args: argparse.Namespace) -> int:
         f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations, "
         f"{solver['wall_time']:.2f} s in {solver.get('solves', 1)} solve(s)"
     )
+    if gait.parameters.get("method") == "collocation":
+        print(collocation_summary(gait))
     if args.out:
         save_gait(gait, args.out)
         print(f"wrote {args.out}")

@@ -126,3 +126,29 @@ def starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False)
             + f"; the cheapest converged gait is kept (default {default})"
         ),
     )
+
+
+def method_options(p: argparse.ArgumentParser) -> None:
+    """--method, --intervals and --free-phase: the paper's Bézier NLP or the direct
+    collocation of the same hybrid model (:mod:`planar_biped.collocation`)."""
+    p.add_argument(
+        "--method",
+        choices=["bezier", "collocation"],
+        default="bezier",
+        help="bezier: the paper's virtual constraints (default); collocation: free torques in "
+        "time, the parametrization-free optimum, from the Bézier one",
+    )
+    p.add_argument(
+        "--intervals",
+        type=int,
+        default=None,
+        metavar="N",
+        help="collocation: intervals of the first, uniform mesh (default 40; refined where "
+        "the local error is largest, then checked at twice as many)",
+    )
+    p.add_argument(
+        "--free-phase",
+        action="store_true",
+        help="collocation: drop theta_dot > 0 (the gait then need not be trackable by the "
+        "paper's controller; the file says whether theta stayed monotone)",
+    )

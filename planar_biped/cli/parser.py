@@ -88,6 +88,7 @@ def _gait_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("--speed", type=float, required=True, help="average speed [m/s]")
     options.model_options(p)
     options.settings_options(p)
+    options.method_options(p)
     p.add_argument("--warm", metavar="GAIT", help="warm start from a gait file")
     options.starts_option(p, 1)
     p.add_argument("--out", metavar="FILE", help="write the gait file (only when converged)")

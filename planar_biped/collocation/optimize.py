@@ -122,6 +122,17 @@ def refined_values(values: dict, phases, fractions: np.ndarray, c_P: float) -> d
     return out
 
 
+def check_collocation(gait: str, intervals: int, virtual_degree: int | None = None) -> None:
+    """One-line BadInput for a gait the collocation does not transcribe or a bad mesh."""
+    if gait not in GAITS:
+        known = ", ".join(GAITS)
+        raise BadInput(f"--method collocation transcribes {known} so far, not {gait!r}")
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 4:
+        raise BadInput(f"intervals must be an integer of at least 4, got {intervals!r}")
+    if virtual_degree is not None and (not isinstance(virtual_degree, int) or virtual_degree < 4):
+        raise BadInput(f"virtual_degree must be an integer of at least 4, got {virtual_degree!r}")
+
+
 def optimize_collocation(
     robot: str | RobotSpec = DEFAULT_ROBOT,
     gait: str = "walking",
@@ -157,14 +168,10 @@ def optimize_collocation(
     """
     check_inputs(speed, c_P, mu)
     check_settings(settings)
-    if isinstance(intervals, bool) or not isinstance(intervals, int) or intervals < 4:
-        raise BadInput(f"intervals must be an integer of at least 4, got {intervals!r}")
-    if virtual_degree is not None and (not isinstance(virtual_degree, int) or virtual_degree < 4):
-        raise BadInput(f"virtual_degree must be an integer of at least 4, got {virtual_degree!r}")
+    check_collocation(gait, intervals, virtual_degree)
     spec = RobotSpec.of(robot)
     options = Options.of(gait, settings, free_phase=bool(free_phase),
                          virtual_degree=virtual_degree)  # fmt: skip
-    problem_for(spec, options, 4)  # a bad gait name fails before the Bézier start
     started = time.perf_counter()
     if warm_start is None:
         warm_start = _bezier_start(spec, gait, speed, settings, c_P, mu)
@@ -262,4 +269,4 @@ def _bezier_start(spec, gait, speed, settings: ProblemSettings, c_P, mu) -> Gait
         return exc.best
 
 
-__all__ = ["Options", "optimize_collocation", "problem_for", "refined_values"]
+__all__ = ["Options", "check_collocation", "optimize_collocation", "problem_for", "refined_values"]

@@ -103,7 +103,7 @@ def test_fitted_virtual_constraints_recover_a_degree_6_bezier():
     [
         ({"intervals": 3}, "intervals"),
         ({"intervals": 10.5}, "intervals"),
-        ({"gait": "hopping"}, "gait"),
+        ({"gait": "hopping"}, "hopping"),
         ({"virtual_degree": 2}, "virtual_degree"),
         ({"speed": -1.0}, "speed"),
     ],
