@@ -1,9 +1,12 @@
-"""What the package's output files share: atomic writes and a provenance record.
+"""What the package's files share: atomic writes, bounded reads and a provenance record.
 
 Atomic: a temporary file is written beside the target, then renamed over it, so a reader never
 sees a partial file and an interrupted run leaves either the old file or the new one; an
 overwritten file keeps its permission bits. Provenance: every gait, sweep and sequence file
 says which package version (and git commit, when known) wrote it, by which command, and when.
+Bounded: every input file (gait, sequence, mapping, URDF) is read by :func:`read_input`, which
+refuses what is not a regular file (a FIFO, ``/dev/zero``, a folder) and a file over the limit
+of :data:`INPUT_LIMITS`.
 """
 
 from __future__ import annotations
@@ -22,6 +25,13 @@ from typing import Any
 
 from planar_biped.errors import BadInput
 
+MIB = 2**20  # [bytes]
+INPUT_LIMITS = {  # [bytes]: the largest file of each kind read (100x the largest seen)
+    "gait file": 64 * MIB,
+    "sequence file": 64 * MIB,
+    "URDF": 16 * MIB,
+    "mapping": 1 * MIB,
+}
 PYTHON_API = "python API"  # the provenance command of a file written from Python, not the CLI
 _command: str | None = None  # the command line being run, set by the CLI
 
@@ -83,8 +93,78 @@ def output_target(path: str | os.PathLike) -> tuple[Path, str]:
         return target, "file"
     if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
         return path, "stream"
-    kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
-    raise BadInput(f"{path} is {kind}; give the name of a regular file")
+    raise BadInput(f"{path} is {_kind(mode)}; give the name of a regular file")
+
+
+def _kind(mode: int) -> str:
+    """What a file of this ``st_mode`` is, for messages ("a folder", "a FIFO", ...)."""
+    kinds = (
+        (stat.S_ISREG, "a regular file"),
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((name for test, name in kinds if test(mode)), "not a regular file")
+
+
+def read_input(path: str | os.PathLike, what: str, *, error: type[BadInput] = BadInput) -> bytes:
+    """The bytes of the input file ``path``, a ``what`` (a key of :data:`INPUT_LIMITS`).
+
+    ``error`` (one line naming ``what`` and the path) when the file is missing, is not a
+    regular file (a FIFO would block, ``/dev/zero`` never ends: neither is opened for
+    reading), is larger than its limit, or cannot be read. Symlinks are followed.
+    """
+    path, limit = Path(path), INPUT_LIMITS[what]
+    too_large = f"{what} {path} is larger than {limit // MIB} MiB, the limit for a {what}"
+    check_input(path, what, error=error)  # before opening: opening a device can have effects
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise error(f"{what} not found: {path}") from None
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)  # what was opened (the path may have changed since the stat)
+        if not stat.S_ISREG(info.st_mode):
+            raise error(f"{what} {path} is {_kind(info.st_mode)}, not a regular file")
+        if info.st_size > limit:
+            raise error(too_large)
+        chunks, total = [], 0
+        while chunk := os.read(fd, min(MIB, limit + 1 - total)):
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:  # the file grew while read
+                raise error(too_large)
+        return b"".join(chunks)
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+
+
+def check_input(path: str | os.PathLike, what: str, *, error: type[BadInput] = BadInput) -> None:
+    """``error`` unless ``path`` (symlinks followed) names an existing regular file."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise error(f"{what} not found: {path}") from None
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(mode):
+        raise error(f"{what} {path} is {_kind(mode)}, not a regular file")
+
+
+def read_input_text(path: str | os.PathLike, what: str, *, error: type[BadInput] = BadInput) -> str:
+    """:func:`read_input` decoded as UTF-8 (``error`` if it is not UTF-8 text)."""
+    data = read_input(path, what, error=error)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"cannot read {what} {path}: not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
 
 
 def _write_stream(path: Path, data: bytes) -> None:

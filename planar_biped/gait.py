@@ -26,7 +26,14 @@ from typing import Any
 import numpy as np
 
 from planar_biped.errors import GaitFileError
-from planar_biped.files import atomic_write_text, cache_dir, json_text, provenance
+from planar_biped.files import (
+    atomic_write_text,
+    cache_dir,
+    json_text,
+    provenance,
+    read_input,
+    read_input_text,
+)
 
 FORMAT = "planar_biped.gait"
 VERSION = 1
@@ -301,7 +308,7 @@ def _find_urdf(given: str, relative_to: Path | None) -> Path | None:
 
 def urdf_matches(path: Path, sha256: str) -> bool:
     """Whether the URDF file at ``path`` has the recorded ``sha256``."""
-    return hashlib.sha256(path.read_bytes()).hexdigest() == sha256
+    return hashlib.sha256(read_input(path, "URDF", error=GaitFileError)).hexdigest() == sha256
 
 
 def _cached_urdf(text: str, name: str, sha256: str) -> Path:
@@ -353,7 +360,7 @@ def with_urdf_text(gait: Gait) -> Gait:
         path = gait.resolve_urdf()
     except GaitFileError:
         return gait
-    text = path.read_bytes().decode("utf-8")  # bytes as they are: the sha256 is of them
+    text = read_input_text(path, "URDF", error=GaitFileError)  # the sha256 is of its bytes
     return replace(gait, robot={**gait.robot, "urdf_text": text})
 
 
@@ -368,12 +375,7 @@ def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
 def load_gait(path: str | os.PathLike) -> Gait:
     """Read and validate a gait file; any problem is a one-line :class:`GaitFileError`."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GaitFileError(f"gait file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GaitFileError(f"cannot read gait file {path}: {exc}") from None
+    text = read_input_text(path, "gait file", error=GaitFileError)
     try:
         data = json.loads(text)
     except (ValueError, RecursionError) as exc:  # JSONDecodeError, int digit limit, nesting

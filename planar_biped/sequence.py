@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planar_biped.errors import GaitFileError
-from planar_biped.files import atomic_write_text, json_text
+from planar_biped.errors import BadInput, GaitFileError
+from planar_biped.files import atomic_write_text, json_text, read_input_text
 from planar_biped.gait import GAITS, METRICS, Gait, Trajectory
 
 FORMAT = "planar_biped.sequence"
@@ -193,22 +193,22 @@ def save_sequence(sequence: Sequence, path: str | os.PathLike) -> Path:
     return atomic_write_text(path, json_text(sequence.to_dict()))
 
 
-def read_json(path: str | os.PathLike, what: str = "file") -> Any:
-    """The JSON document of a file, or a one-line :class:`GaitFileError`."""
+def read_json(path: str | os.PathLike, what: str = "sequence file") -> Any:
+    """The JSON document of a file (``what``: a kind of files.INPUT_LIMITS), or a one-line
+    :class:`GaitFileError`."""
     path = Path(path)
+    text = read_input_text(path, what, error=GaitFileError)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise GaitFileError(f"{what} not found: {path}") from None
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        return json.loads(text)
+    except (ValueError, RecursionError) as exc:
         raise GaitFileError(f"{path} is not a readable JSON {what}: {exc}") from None
 
 
 def is_sequence_file(path: str | os.PathLike) -> bool:
     """Whether the JSON file at ``path`` says it is a sequence file (False if unreadable)."""
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        doc = json.loads(read_input_text(path, "sequence file"))
+    except (BadInput, ValueError, RecursionError):
         return False
     return isinstance(doc, dict) and doc.get("format") == FORMAT
 

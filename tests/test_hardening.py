@@ -202,7 +202,7 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
         f"simulate: {name} gait file": case("simulate {" + name + "}", word)
         for name, word in {**GAIT_FILES, **GAIT_URDF}.items()
     },
-    "simulate: a folder as gait file": case("simulate {inputs}", "cannot read gait file"),
+    "simulate: a folder as gait file": case("simulate {inputs}", "gait file", "is a folder"),
     "simulate: --steps 0": case("simulate {gait} --steps 0", "--steps", "1"),
     "simulate: --steps -2": case("simulate {gait} --steps -2", "--steps", "1"),
     "simulate: --steps x": case("simulate {gait} --steps x", "--steps", "invalid int"),

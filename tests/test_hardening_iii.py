@@ -171,3 +171,120 @@ def test_the_cli_refuses_an_output_the_writer_would_refuse_before_any_work(
     err = capfd.readouterr().err.strip()
     assert code == 2 and "\n" not in err
     assert "--out" in err and str(target) in err and "regular file" in err
+
+
+# ---- inputs: one bounded reader for gait, sequence, mapping and URDF files -----------------
+
+
+def _readers() -> dict:
+    """A reader of each kind of input file, as the commands call it."""
+    from planar_biped.gait import load_gait
+    from planar_biped.model.mapping import read_mapping
+    from planar_biped.model.robot import Robot
+    from planar_biped.sequence import load_sequence
+
+    return {
+        "gait file": load_gait,
+        "sequence file": load_sequence,
+        "mapping": read_mapping,
+        "URDF": Robot,
+    }
+
+
+def _in_time(call, *args, timeout: float = 60.0) -> tuple[object, BaseException | None, bool]:
+    """``call(*args)`` in a thread: its result, its exception (or None), and whether it
+    finished before ``timeout`` [s] (a reader blocked on a FIFO never does)."""
+    outcome: list[tuple[object, BaseException | None]] = []
+
+    def run() -> None:
+        try:
+            outcome.append((call(*args), None))
+        except BaseException as exc:
+            outcome.append((None, exc))
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout)
+    result, error = outcome[0] if outcome else (None, None)
+    return result, error, not worker.is_alive()
+
+
+@pytest.mark.parametrize("what", ["gait file", "sequence file", "mapping", "URDF"])
+@pytest.mark.parametrize("kind", ["FIFO", "folder", "character device"])
+def test_an_input_that_is_not_a_regular_file_is_refused_without_reading_it(
+    tmp_path: Path, what: str, kind: str
+) -> None:
+    """A FIFO as a gait file hung (gait.py read anything that was not a folder) and
+    ``/dev/zero`` was read until the kernel killed the run: now one line, before opening."""
+    if kind == "FIFO":
+        path = tmp_path / "input.urdf"
+        os.mkfifo(path)
+    elif kind == "folder":
+        path = tmp_path / "input.urdf"
+        path.mkdir()
+    else:
+        path = Path("/dev/zero")
+    _, error, finished = _in_time(_readers()[what], path)
+    if not finished and kind == "FIFO":  # unblock the old reader's open(), then fail
+        with open(path, "wb"):
+            pass
+    assert finished, f"reading {kind} as a {what} did not return"
+    assert isinstance(error, BadInput), error
+    assert (
+        "\n" not in str(error) and str(path) in str(error) and "not a regular file" in str(error)
+    ), error
+
+
+@pytest.mark.parametrize("what", ["gait file", "sequence file", "mapping", "URDF"])
+def test_an_input_over_its_stated_size_is_refused_without_reading_it(
+    tmp_path: Path, what: str
+) -> None:
+    from planar_biped.files import INPUT_LIMITS, MIB
+
+    path = tmp_path / "huge.urdf"
+    with open(path, "wb") as handle:  # sparse: no disk used, nothing worth reading
+        handle.truncate(INPUT_LIMITS[what] + 1)
+    with pytest.raises(BadInput) as caught:
+        _readers()[what](path)
+    message = str(caught.value)
+    assert "\n" not in message and str(path) in message
+    assert f"{INPUT_LIMITS[what] // MIB} MiB" in message
+
+
+def test_an_input_at_its_stated_size_is_read(tmp_path: Path) -> None:
+    """The limit is a size allowed: a mapping of exactly that many bytes is read (and is
+    then refused for what it says, not for its size)."""
+    from planar_biped.files import INPUT_LIMITS, read_input
+
+    path = tmp_path / "big.map.json"
+    path.write_bytes(b" " * (INPUT_LIMITS["mapping"] - 2) + b"{}")
+    assert len(read_input(path, "mapping")) == INPUT_LIMITS["mapping"]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "{fifo}"],
+        ["replay", "{fifo}", "--html", "{tmp}/r.html"],
+        ["optimize", "walking", "--speed", "2", "--map", "/dev/zero", "--out", "{tmp}/g.json"],
+        ["check-robot", "{fifo}"],
+    ],
+    ids=["simulate FIFO", "replay FIFO", "--map /dev/zero", "check-robot FIFO"],
+)
+def test_the_commands_refuse_a_fifo_or_a_device_as_input_in_one_line(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    from planar_biped.cli import main
+
+    fifo = tmp_path / "input.json"
+    os.mkfifo(fifo)
+    argv = [a.format(fifo=fifo, tmp=tmp_path) for a in argv]
+    code, _, finished = _in_time(main, argv)
+    if not finished:
+        with open(fifo, "wb"):
+            pass
+    assert finished, f"{argv} did not return"
+    err = capfd.readouterr().err.strip()
+    assert code == 2, (code, err)
+    assert "\n" not in err and "not a regular file" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["input.json"]

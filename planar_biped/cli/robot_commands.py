@@ -43,9 +43,12 @@ def _moving_joints(path: str) -> int:
     """The number of non-fixed joints of the URDF file at ``path`` (0 if unreadable)."""
     import xml.etree.ElementTree as ET
 
+    from planar_biped.errors import BadInput
+    from planar_biped.files import read_input_text
+
     try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError):
+        root = ET.fromstring(read_input_text(path, "URDF"))  # a FIFO or device: not read
+    except (BadInput, ET.ParseError):
         return 0
     return sum(j.get("type") not in ("fixed", None) for j in root.iter("joint"))
 

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from planar_biped.errors import RobotModelError
+from planar_biped.files import read_input_text
 
 MAPPING_SUFFIX = ".map.json"  # <urdf stem>.map.json beside the URDF
 MAPPING_KEYS = ("hip", "knee", "foot")
@@ -69,12 +70,8 @@ def read_mapping(source: str | os.PathLike | dict) -> tuple[list[dict[str, str]]
         path = Path(source)
         label = f"mapping {path}"
         try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise RobotModelError(f"{label} not found") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise RobotModelError(f"cannot read {label}: {exc}") from None
-        except ValueError as exc:
+            doc = json.loads(read_input_text(path, "mapping", error=RobotModelError))
+        except (ValueError, RecursionError) as exc:
             raise RobotModelError(f"{label} is not valid JSON: {exc}") from None
     expected = '{"legs": [{"hip": ..., "knee": ..., "foot": ...}, {...}]}'
     if not isinstance(doc, dict) or not isinstance(doc.get("legs"), list):

@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_biped.errors import RobotModelError
+from planar_biped.files import read_input, read_input_text
 from planar_biped.model.mapping import mapping_path_for, parse_point_foot, read_mapping
 from planar_biped.model.shipped import resolve_urdf
 from planar_biped.model.topology import add_point_foot, find_legs, free_model, load_body
@@ -59,11 +60,8 @@ class Robot:
         mapping: str | os.PathLike | dict | None = None,
     ) -> None:
         self.urdf_path = resolve_urdf(urdf)
-        try:
-            data = self.urdf_path.read_bytes()
-            text = data.decode("utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise RobotModelError(f"cannot read URDF {self.urdf_path}: {exc}") from None
+        text = read_input_text(self.urdf_path, "URDF", error=RobotModelError)
+        data = text.encode("utf-8")  # the file's bytes (UTF-8 round-trips exactly)
         self.urdf_text = text  # [the URDF itself, as it travels in gait files]
         self.urdf_sha256 = hashlib.sha256(data).hexdigest()
         self.name = name or self.urdf_path.stem
@@ -374,10 +372,7 @@ class RobotSpec:
     def load(self) -> Robot:
         """The robot (cached per process and URDF content)."""
         path = resolve_urdf(self.urdf)
-        try:
-            digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        except OSError as exc:
-            raise RobotModelError(f"cannot read URDF {path}: {exc}") from None
+        digest = hashlib.sha256(read_input(path, "URDF", error=RobotModelError)).hexdigest()
         return _load(self, digest)
 
 

@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 from planar_biped.errors import RobotModelError
+from planar_biped.files import check_input
 
 SOURCE_MODELS_DIR = Path(__file__).resolve().parents[2] / "models" / "urdf"
 
@@ -33,10 +34,11 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> Path:
     """A URDF path from a path or a shipped robot's name (``human_five_link``, ``human``)."""
     path = Path(name_or_path)
     if path.suffix.lower() == ".urdf" or path.exists() or os.sep in str(name_or_path):
-        if not path.is_file():
+        if not path.exists():
             raise RobotModelError(
                 f"URDF file not found: {path} (give a path or one of {', '.join(shipped_robots())})"
             )
+        check_input(path, "URDF", error=RobotModelError)  # a folder, FIFO or device refused
         return path
     names = shipped_robots()
     matches = [n for n in names if n == str(name_or_path)] or [
