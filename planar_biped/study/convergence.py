@@ -178,6 +178,15 @@ def run_convergence(
 
         doc["collocation"] = collocation_limit(out / "collocation", robot, c_P, say)
         write_convergence(out, doc)
+        doc["collocation_variants"] = {}
+        for family, change in (("torque rate", {"max_torque_rate": ACTUATOR_RATE}),
+                               ("braking cost", {"braking_cost": BRAKING_COST})):  # fmt: skip
+            variant = dataclasses.replace(DEFAULT_SETTINGS, **change)
+            where = out / f"collocation_{family.replace(' ', '_')}"
+            doc["collocation_variants"][family] = collocation_limit(
+                where, robot, c_P, say, variant, crossing=False
+            )
+            write_convergence(out, doc)
     return doc
 
 

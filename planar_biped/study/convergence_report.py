@@ -92,6 +92,14 @@ def convergence_markdown(doc: dict, command: str) -> str:
         t = limit.get("transition")
         lines.append(f"- transition: {t['speed']:.3f} m/s" if t else
                      f"- transition: none ({limit.get('transition_reason', '')})")  # fmt: skip
+    for family, variant in (doc.get("collocation_variants") or {}).items():
+        for gait in ("walking", "running"):
+            m = variant["at_2"].get(gait)
+            k = 1.0 if family == "braking cost" else 0.0
+            lines.append(f"- {family} variant, {gait} at 2 m/s: " + (
+                f"cot {m['cot']:.4f} (cot + k w_brake {m['cot'] + k * m['w_brake']:.4f}), "
+                f"du/dt max {m['torque_rate_max']:.3g} N m/s"
+                if m else f"not solved ({variant['reasons'].get(gait, '')})"))  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
