@@ -2,7 +2,8 @@
 
 - :func:`transition_figure`: the walk-to-run transition speed [m/s] against the stance and
   the flight Bézier degree, the variants (torque rate bound, braking cost) as their own
-  markers, the collocation limit and the paper's 2.05 m/s as lines;
+  markers, the collocation limit and the paper's 2.05 m/s as lines; beside them the 2 m/s
+  cot against the stance degree with the collocation's cot as lines;
 - :func:`curves_figure`: the paper's Fig. 3a (cot against speed, walking and running), one
   pair of curves per stance degree at flight degree 3.
 
@@ -27,8 +28,9 @@ def _speed(row: dict) -> float:
 def transition_figure(doc: dict) -> Figure:
     """Transition speed against degree: stance degree (flight 3) and flight degree (stance
     6) in two panels; the variants at their stance degree; the collocation limit dashed."""
-    fig = Figure(figsize=(8.0, 3.6), constrained_layout=True)
-    stance_ax, flight_ax = fig.subplots(1, 2, sharey=True)
+    fig = Figure(figsize=(11.0, 3.6), constrained_layout=True)
+    stance_ax, flight_ax, cot_ax = fig.subplots(1, 3)
+    flight_ax.sharey(stance_ax)
     rows = doc["settings"]
     stance = sorted((r for r in rows if r["family"] == "stance degree"), key=lambda r: r["degree"])
     families = ("stance degree", "flight degree")
@@ -54,8 +56,24 @@ def transition_figure(doc: dict) -> Figure:
     stance_ax.legend(fontsize=7, loc="best")
     if not limit:
         reason = (doc.get("collocation") or {}).get("transition_reason") or "not computed"
-        fig.suptitle(f"collocation limit: {reason}", fontsize=8)
+        fig.suptitle(f"collocation limit of the transition: {reason}", fontsize=8)
+    _cot_panel(cot_ax, stance, doc.get("collocation") or {})
     return fig
+
+
+def _cot_panel(ax, stance: list[dict], limit: dict) -> None:
+    """The 2 m/s cot against the stance degree, the collocation's cot as dashed lines."""
+    for gait, color in (("walking", "tab:blue"), ("running", "tab:orange")):
+        pts = [(r["degree"], r["at_2"][gait]["cot"]) for r in stance if gait in r["at_2"]]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), "o-", color=color, label=gait)
+        m = (limit.get("at_2") or {}).get(gait)
+        if m:
+            ax.axhline(m["cot"], color=color, ls="--", label=f"{gait}, collocation")
+    ax.set_xlabel("stance Bézier degree (flight degree 3)")
+    ax.set_ylabel("cot at 2 m/s (eq. 6)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
 
 
 def curves_figure(doc: dict) -> Figure:
