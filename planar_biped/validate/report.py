@@ -104,17 +104,25 @@ class ValidationReport:
 
     # ---- output --------------------------------------------------------------------------
     def summary(self) -> str:
-        """One line: survival, deviations, friction, verdict."""
+        """One line: survival, deviations of mean speed, period and cot, the peak stance
+        friction ratio, the smallest stance normal force (1 ms averages), running's mean
+        flight time against the file's, the largest |u|, the verdict."""
         head = f"{self.gait} in MuJoCo: {self.survived}/{self.requested} steps"
         if not self.steps:
             return f"{head}; {self.failure}; verdict: {self.verdict}"
         dev = self.deviations()
         eig = "" if self.eigenvalue is None else f", Poincaré |lambda| {self.eigenvalue:.3f}"
+        flight = ""
+        if self.file["flight_duration"] > 0:
+            flight = (
+                f", flight {1e3 * self._mean('flight_duration'):.1f} ms "
+                f"(file {1e3 * self.file['flight_duration']:.1f})"
+            )
         return (
             f"{head}, speed {100 * dev['speed']:+.2f} %, period {100 * dev['period']:+.2f} %, "
             f"cot {100 * dev['cot']:+.2f} %, friction {self._peak('friction_ratio'):.3f} "
             f"(mu {self.file['mu']:g}), min F_z {self._peak('min_normal_force', np.nanmin):.0f} N"
-            f"{eig}; verdict: {self.verdict}"
+            f"{flight}, max |u| {self._peak('u_max'):.0f} N m{eig}; verdict: {self.verdict}"
         )
 
     def to_dict(self) -> dict[str, Any]:
