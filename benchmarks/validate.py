@@ -33,6 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from run import checkout  # benchmarks/run.py: a revision's package, extracted
+
 REPOSITORY = Path(__file__).resolve().parents[1]
 TARGET = 20.0  # [s] validate, 20 steps, default settings (issue 34)
 STEPS = 20
@@ -84,14 +86,6 @@ def run_in(source: Path, repeats: int) -> dict[str, float]:
     proc = subprocess.run(command, env=env, cwd=tempfile.gettempdir(), capture_output=True,
                           text=True, check=True)  # fmt: skip
     return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
-def checkout(revision: str, folder: str) -> Path:
-    """The package of a git revision and its shipped models, extracted into ``folder``."""
-    command = ["git", "-C", str(REPOSITORY), "archive", revision, "planar_biped", "models"]
-    archive = subprocess.run(command, capture_output=True, check=True).stdout
-    subprocess.run(["tar", "-x", "-C", folder], input=archive, check=True)
-    return Path(folder)
 
 
 def main(argv: list[str] | None = None) -> int:
