@@ -458,11 +458,10 @@ def _inertia(link: str, **values: str) -> str:
     [
         ("mimic", _mimic(), ("right_knee", "mimics", "left_knee")),
         ("thigh_negative", _inertia("left_thigh", mass="-8"), ("left_thigh", "mass -8")),
-        ("shank_iyy", _inertia("left_shank", iyy="-0.5"), ("left_shank", "positive semi")),
-        ("triangle", _inertia("left_shank", izz="0.5"), ("left_shank", "triangle")),
+        ("shank_iyy", _inertia("left_shank", iyy="-0.5"), ("left_shank", "iyy is -0.5")),
         ("trunk_massless", _inertia("trunk", mass="0"), ("trunk", "positive mass")),
     ],
-    ids=["mimic", "thigh_mass_-8", "shank_iyy_-0.5", "triangle", "trunk_mass_0"],
+    ids=["mimic", "thigh_mass_-8", "shank_iyy_-0.5", "trunk_mass_0"],
 )
 def test_mimic_joints_and_non_physical_inertia_are_refused_at_load(
     name: str, text: str, words: tuple[str, ...], tmp_path: Path, capfd

@@ -27,9 +27,11 @@ import numpy as np
 import pinocchio as pin
 
 from planar_biped.errors import BadInput, RobotModelError
+from planar_biped.files import read_input_text
 from planar_biped.model.humanoid_feet import ancestors, find_feet
 from planar_biped.model.humanoids import resolve_source
 from planar_biped.model.topology import joint_axis
+from planar_biped.model.urdf_checks import check_depth
 
 BASE_JOINTS = ("base_x", "base_z", "base_pitch")
 AXIS_TOLERANCE = 1e-4  # [rad] a hip or knee axis this close to +-y after mounting is sagittal
@@ -60,11 +62,9 @@ class ReducedHumanoid:
 
 def load_full(path: Path, label: str) -> pin.Model:
     """The humanoid with a fixed base; errors as one line naming the file."""
+    text = read_input_text(path, "URDF", error=RobotModelError)
     try:
-        text = path.read_text()
-        ET.fromstring(text)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotModelError(f"cannot read URDF {label}: {exc}") from None
+        check_depth(ET.fromstring(text), label)  # before Pinocchio's recursive reader
     except ET.ParseError as exc:
         raise RobotModelError(f"{label} is not well-formed XML: {exc}") from None
     try:

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_biped.errors import RobotModelError
-from planar_biped.model.urdf_checks import check_inertials, prepare
+from planar_biped.model.urdf_checks import check_depth, check_inertials, note_once, prepare
 
 FOOT_WORDS = ("foot", "sole", "toe", "ankle", "contact")
 
@@ -60,7 +60,9 @@ def joint_axis(joint: pin.JointModel) -> np.ndarray | None:
 def load_body(text: str, label: str) -> pin.Model:
     """The URDF text under a pitch (RY) root joint, with errors turned into one line.
 
-    ``label`` names the URDF in messages (its file name).
+    ``label`` names the URDF in messages (its file name). Its depth and inertia are checked
+    before Pinocchio reads it (:mod:`planar_biped.model.urdf_checks`); a tensor that is only
+    planar gets a one-line note on stderr (once per process).
     """
     try:  # parse in Python first: urdfdom prints its own errors to the C stderr
         root = ET.fromstring(text)
@@ -68,7 +70,8 @@ def load_body(text: str, label: str) -> pin.Model:
         raise RobotModelError(f"{label} is not well-formed XML: {exc}") from None
     if root.tag != "robot":
         raise RobotModelError(f"{label} is not a URDF: its root element is <{root.tag}>")
-    check_inertials(root, label)
+    check_depth(root, label)
+    note_once(check_inertials(root, label))
     text = prepare(root, label)
     try:
         return pin.buildModelFromXML(text, pin.JointModelRY(), "base_pitch")
