@@ -21,6 +21,7 @@ import numpy as np
 
 from planar_biped.collocation import mesh
 from planar_biped.collocation.refine import LOCAL_TOLERANCE, interval_errors, refined_mesh
+from planar_biped.collocation.running import RunningCollocation
 from planar_biped.collocation.sampling import jsonable
 from planar_biped.collocation.start import guess_from_gait
 from planar_biped.collocation.walking import WalkingCollocation
@@ -36,7 +37,10 @@ from planar_biped.gait import Gait
 from planar_biped.gaits.optimize import check_inputs, check_settings, optimize_gait
 from planar_biped.model.robot import RobotSpec
 
-GAITS = {"walking": WalkingCollocation}  # the collocation NLP of each gait
+GAITS = {
+    "walking": WalkingCollocation,
+    "running": RunningCollocation,
+}  # the collocation NLP of each gait
 DEFAULT_INTERVALS = 40  # N of the first, uniform mesh
 MAX_REFINEMENTS = 3  # local refinements (bisections where the local error is largest)
 MAX_INTERVALS = 160  # at most this many intervals before the final mesh check (2 N)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from planar_biped.collocation import mesh
-from planar_biped.model.dynamics import stance_dynamics
+from planar_biped.model.dynamics import flight_dynamics, stance_dynamics
 from planar_biped.model.robot import Robot
 
 EFFORT_BAND = 1e-3  # a torque within this fraction of its effort limit is "at the limit"
@@ -51,6 +51,24 @@ def stance_samples(
     out["u_rate"] = slope
     out["dq_s"], out["v_s"], out["dv_s"] = dq, v_s, dv
     return out
+
+
+def flight_samples(
+    robot: Robot, values: dict, prefix: str, times: np.ndarray, fractions: np.ndarray
+) -> dict:
+    """The samples of :func:`stance_samples` for a flight phase (the free 7-DOF model, its
+    q, v the interpolants, a = the URDF's free dynamics at (q, v, u), F = 0; ``swing`` is
+    foot 1)."""
+    T = float(values[f"{prefix}_duration"])
+    tau = np.asarray(times, dtype=float) / T
+    q, dq = mesh.cubic(values[f"{prefix}_q"], values[f"{prefix}_v"], T, tau, fractions)
+    v, dv = mesh.cubic(values[f"{prefix}_v"], values[f"{prefix}_a"], T, tau, fractions)
+    u, slope = mesh.quadratic(values[f"{prefix}_u"], T, tau, fractions)
+    u = np.clip(u, -robot.effort_limits, robot.effort_limits)  # the actuator saturates
+    a = np.array([flight_dynamics(robot, q[k], v[k], u[k]) for k in range(len(tau))])
+    swing = np.array([robot.foot_position(qk, 1) for qk in q])
+    return {"q": q, "v": v, "a": a, "F": np.zeros((len(tau), 2)), "swing": swing, "u": u,
+            "u_rate": slope, "dq_s": dq, "v_s": v, "dv_s": dv}  # fmt: skip
 
 
 def effort_time(robot: Robot, t: np.ndarray, u: np.ndarray) -> dict[str, float]:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from planar_biped.collocation import mesh
-from planar_biped.collocation.reconstruct import stance_samples
+from planar_biped.collocation.reconstruct import flight_samples, stance_samples
 from planar_biped.gaits.stance import FORCE_TOLERANCE, HEIGHT_TOLERANCE, clearance
 from planar_biped.hzd.phase import phase_weights
 
@@ -28,7 +28,8 @@ LOCAL_TOLERANCE = 1e-4  # [rad] default tolerance of e_k
 
 
 def interval_errors(problem, values: dict, mu: float) -> tuple[np.ndarray, np.ndarray]:
-    """(e_k (N,), whether a dense check fails in interval k (N,)) of a walking solution."""
+    """(e_k (N,), whether a dense check fails in interval k (N,)) of a solution (walking;
+    running: the larger of its stance's and its flight's)."""
     robot, fractions = problem.robot, problem.fractions
     T = float(values["stance_duration"])
     knots = np.concatenate([[0.0], np.cumsum(fractions)])
@@ -50,7 +51,27 @@ def interval_errors(problem, values: dict, mu: float) -> tuple[np.ndarray, np.nd
         s = times / T
     height = d["swing"][:, 1] - clearance(s, problem.swing_clearance)
     bad = (cone < -FORCE_TOLERANCE) | (height < -HEIGHT_TOLERANCE)
-    return errors, bad.reshape(len(fractions), PROBES).any(1)
+    bad = bad.reshape(len(fractions), PROBES).any(1)
+    if len(problem.phases) > 1:  # running: the flight on the same mesh
+        flight_errors, flight_bad = _flight_errors(problem, values, local)
+        errors, bad = np.maximum(errors, flight_errors), bad | flight_bad
+    return errors, bad
+
+
+def _flight_errors(problem, values: dict, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """e_k and the feet-above-ground check of the flight of a running solution."""
+    robot, fractions = problem.robot, problem.fractions
+    T = float(values["flight_duration"])
+    knots = np.concatenate([[0.0], np.cumsum(fractions)])
+    times = ((knots[:-1, None] + np.outer(fractions, local)) * T).ravel()
+    d = flight_samples(robot, values, "flight", times, fractions)
+    h = fractions * T
+    shape = (len(fractions), len(local), 7)
+    q_error = np.abs(d["dq_s"] - d["v"]).reshape(shape).max(2).mean(1) * h
+    v_error = np.abs(d["dv_s"] - d["a"]).reshape(shape).max(2).mean(1) * h
+    feet = np.array([[robot.foot_position(q, leg)[1] for leg in (0, 1)] for q in d["q"]])
+    bad = (feet.min(1) < -HEIGHT_TOLERANCE).reshape(len(fractions), len(local)).any(1)
+    return np.maximum(q_error, v_error / problem.units.rate), bad
 
 
 def refined_mesh(

@@ -31,7 +31,7 @@ from planar_biped.collocation.kernels import (
     walking_impact_kernel,
 )
 from planar_biped.collocation.phases import Phase
-from planar_biped.collocation.sampling import walking_gait
+from planar_biped.collocation.sampling import collocation_gait
 from planar_biped.defaults import MIN_IMPULSE, MIN_LIFTOFF_SPEED, MIN_STEP, MIN_THETA_DOT
 from planar_biped.errors import BadInput
 from planar_biped.gaits.stance import clearance
@@ -176,8 +176,8 @@ class WalkingCollocation:
         return impact
 
     def gait_of(self, solution, **sample):
-        """The :class:`~planar_biped.gait.Gait` of a solution (:func:`.sampling.walking_gait`)."""
-        return walking_gait(self, solution, **sample)
+        """The Gait of a solution (:func:`.sampling.collocation_gait`)."""
+        return collocation_gait(self, solution, **sample)
 
     def output_values(self, x: np.ndarray, speed: float, c_P: float, mu: float) -> dict:
         """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
