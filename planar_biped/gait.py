@@ -373,11 +373,23 @@ def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
 
 
 def load_gait(path: str | os.PathLike) -> Gait:
-    """Read and validate a gait file; any problem is a one-line :class:`GaitFileError`."""
+    """Read and validate a gait file; any problem is a one-line :class:`GaitFileError`
+    (its parameters included: :func:`planar_biped.hzd.gait_parameters.check_parameters`)."""
     path = Path(path)
     text = read_input_text(path, "gait file", error=GaitFileError)
     try:
         data = json.loads(text)
     except (ValueError, RecursionError) as exc:  # JSONDecodeError, int digit limit, nesting
         raise GaitFileError(f"{path} is not valid JSON (truncated or corrupted?): {exc}") from None
-    return Gait.from_dict(data, source=str(path))
+    return checked_parameters(Gait.from_dict(data, source=str(path)), str(path))
+
+
+def checked_parameters(gait: Gait, source: str) -> Gait:
+    """``gait`` once its parameters can rebuild an orbit (GaitFileError naming ``source``)."""
+    from planar_biped.hzd.gait_parameters import check_parameters
+
+    try:
+        check_parameters(gait.gait, gait.parameters)
+    except GaitFileError as exc:
+        raise GaitFileError(f"{source}: {exc}") from None
+    return gait

@@ -21,7 +21,7 @@ from typing import Any
 
 from planar_biped.errors import BadInput, GaitFileError
 from planar_biped.files import atomic_write_text, json_text, read_input_text
-from planar_biped.gait import GAITS, METRICS, Gait, Trajectory
+from planar_biped.gait import GAITS, METRICS, Gait, Trajectory, checked_parameters
 
 FORMAT = "planar_biped.sequence"
 VERSION = 1
@@ -155,7 +155,9 @@ class Sequence:
             direction = d["direction"]
             if direction not in DIRECTIONS:
                 raise GaitFileError(f"direction must be one of {tuple(DIRECTIONS)}")
-            gaits = (Gait.from_dict(d["from"], "from"), Gait.from_dict(d["to"], "to"))
+            gaits = tuple(
+                checked_parameters(Gait.from_dict(d[key], key), key) for key in ("from", "to")
+            )
             if tuple(g.gait for g in gaits) != DIRECTIONS[direction]:
                 raise GaitFileError(f"from/to gaits do not match the direction {direction}")
             steps = tuple(TransitionStep.from_dict(s) for s in d["steps"])
