@@ -189,12 +189,12 @@ class Build:
             plan = {"cache": str(folder), "compiler": command, "timeout": limit,
                     "cpus": _cpus(), "libraries": libraries, "nice": nice}  # fmt: skip
             (self.folder / "build.json").write_text(json.dumps(plan))
-            if libraries:
+            if libraries:  # it holds no pipe of the caller's (a reader would wait for it)
                 self.process = subprocess.Popen(
                     [sys.executable, "-I", builder.__file__, str(self.folder), str(os.getpid()),
                      str(Path(builder.__file__).parents[2])],
                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, start_new_session=True,
-                    pass_fds=locks)  # fmt: skip
+                    stderr=subprocess.DEVNULL, pass_fds=locks)  # fmt: skip
         except OSError as exc:
             shutil.rmtree(self.folder, ignore_errors=True)
             raise Unusable(
