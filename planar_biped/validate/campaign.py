@@ -37,8 +37,16 @@ from planar_biped.validate.robustness import (
 SHOWN = ("nominal", "delay", "compensated delay", "push", "mass", "noise", "epsilon")
 
 
+def gait_digest(gait: dict) -> str:
+    """sha256 of what defines a gait file's motion (its contract fields: gait, speed, mu,
+    c_P, the URDF's sha256, parameters, trajectory), not of how a version writes the rest."""
+    fields = {k: gait.get(k) for k in ("gait", "speed", "mu", "c_P", "parameters", "trajectory")}
+    fields["urdf_sha256"] = gait.get("robot", {}).get("urdf_sha256")
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()
+
+
 def _key(case: Case) -> dict[str, Any]:
-    digest = hashlib.sha256(json.dumps(case.gait, sort_keys=True).encode()).hexdigest()
+    digest = gait_digest(case.gait)
     return {
         "version": 1,
         "gait_sha256": digest,
@@ -149,7 +157,9 @@ class RobustnessReport:
                 base = nominal if default else self._find("baseline", eps)
                 step = self.settings["push_step"]
                 row["recovery"] = (
-                    recovery(r["durations"], base["durations"], step) if base else None
+                    recovery(r["durations"], base["durations"], step, r["requested"])
+                    if base
+                    else None
                 )
             if r["kind"] in ("nominal", "epsilon"):
                 pin = self._find("poincare", eps) or {}

@@ -133,11 +133,14 @@ def _pinocchio(gait: Gait, epsilon: float, steps: int) -> dict[str, Any]:
     return {"eigenvalue": lam, "on_orbit": len(result.steps), "failure": result.failure}
 
 
-def recovery(durations: list[float], reference: list[float], push_step: int) -> int | None:
+def recovery(
+    durations: list[float], reference: list[float], push_step: int, requested: int
+) -> int | None:
     """Steps after the push (at step ``push_step``, 1-based) until every later step's
-    duration is within ``RECOVERED`` of ``reference``'s; None if never (or a fall)."""
-    n = min(len(durations), len(reference))
-    if n < len(reference):
+    duration is within ``RECOVERED`` of ``reference``'s; None if never, or if either run
+    fell before its ``requested`` steps."""
+    n = requested
+    if len(durations) < n or len(reference) < n:
         return None
     d, b = np.array(durations[:n]), np.array(reference[:n])
     off = np.abs(d / b - 1.0) > RECOVERED
