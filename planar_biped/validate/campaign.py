@@ -7,7 +7,8 @@ started again over the same folder reuses what finished. Cases run through
 :class:`planar_biped.study.executor.Executor` (``jobs`` worker processes, or a Dask
 scheduler). The :class:`RobustnessReport` writes ``robustness.json``, ``robustness.md`` (the
 table) and ``robustness.png``: survival against torque delay and push size, and steps to
-recover from a push against the dominant Poincaré |eigenvalue| (over epsilon).
+recover from a push and its measured decay a step against the dominant Poincaré
+|eigenvalue| (over epsilon).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from planar_biped.validate.robustness import (
     UNITS,
     Case,
     cases,
+    decay,
     recovery,
     run_case,
 )
@@ -143,7 +145,8 @@ class RobustnessReport:
         return None
 
     def rows(self) -> list[dict[str, Any]]:
-        """The table's rows: each shown record with its recovery [steps] (pushes) and, for
+        """The table's rows: each shown record with its recovery [steps] and measured decay a
+        step (pushes, :func:`~planar_biped.validate.robustness.decay`) and, for
         epsilon and the nominal run, the Pinocchio |eigenvalue| and on-orbit survival."""
         nominal = self._find("nominal", 0.0)
         out = []
@@ -156,11 +159,9 @@ class RobustnessReport:
                 default = math.isclose(eps, DEFAULT_EPSILON)
                 base = nominal if default else self._find("baseline", eps)
                 step = self.settings["push_step"]
-                row["recovery"] = (
-                    recovery(r["durations"], base["durations"], step, r["requested"])
-                    if base
-                    else None
-                )
+                args = (r["durations"], base["durations"], step, r["requested"]) if base else None
+                row["recovery"] = recovery(*args) if args else None
+                row["decay"] = decay(*args) if args else None
             if r["kind"] in ("nominal", "epsilon"):
                 pin = self._find("poincare", eps) or {}
                 row["eigenvalue"], row["on_orbit"] = pin.get("eigenvalue"), pin.get("on_orbit")
@@ -171,8 +172,8 @@ class RobustnessReport:
         """A Markdown table, one row per case."""
         lines = [
             "| case | value | survived | verdict | speed | period | recovery [steps] | "
-            "Poincaré abs(lambda) | Pinocchio on orbit |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "decay a step | Poincaré abs(lambda) | Pinocchio on orbit |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in self.rows():
             lam, orbit, rec = r.get("eigenvalue"), r.get("on_orbit"), r.get("recovery", "")
@@ -187,6 +188,7 @@ class RobustnessReport:
                 _percent(r["speed_deviation"]),
                 _percent(r["period_deviation"]),
                 "never" if rec is None else str(rec),
+                "" if r.get("decay") is None else f"{r['decay']:.3f}",
                 "" if lam is None else f"{lam:.3f}",
                 "" if orbit is None else f"{orbit}/{r['requested']}",
             ]
@@ -209,7 +211,7 @@ class RobustnessReport:
         """Survival against torque delay and push size; recovery against |eigenvalue|."""
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+        fig, axes = plt.subplots(1, 4, figsize=(17, 3.8), constrained_layout=True)
         rows = self.rows()
         steps = self.settings["steps"]
         title = f"{self.gait} {self.speed:g} m/s"
@@ -242,6 +244,22 @@ class RobustnessReport:
         ax.set(
             xlabel="dominant Poincaré |eigenvalue| (Pinocchio)",
             ylabel=f"steps to recover ({RECOVERY_PUSH:g} N s push; x: never)",
+            title=title,
+        )
+        ax = axes[3]
+        pts = [
+            (r["eigenvalue"], r["decay"])
+            for r in rows
+            if r["kind"] == "epsilon" and r.get("eigenvalue") is not None and r.get("decay")
+        ]
+        if pts:
+            ax.plot(*zip(*pts, strict=True), "o")
+            top = max(max(p) for p in pts) * 1.05
+            ax.plot([0, top], [0, top], "k--", lw=0.8, label="decay = |eigenvalue|")
+            ax.legend()
+        ax.set(
+            xlabel="dominant Poincaré |eigenvalue| (Pinocchio)",
+            ylabel="push's decay a step (MuJoCo)",
             title=title,
         )
         return fig

@@ -149,3 +149,19 @@ def recovery(
         return 0
     last = int(np.flatnonzero(off).max()) + 1  # 1-based step still off
     return None if last >= n else last - (push_step - 1)
+
+
+def decay(
+    durations: list[float], reference: list[float], push_step: int, requested: int
+) -> float | None:
+    """The measured contraction of a push's effect a step: the geometric mean of
+    |d_(k+1)| / |d_k| over the steps after the pushed one, d_k = duration_k / reference_k - 1
+    (to set beside the dominant Poincaré |eigenvalue|); None if either run fell or the push
+    left no measurable trace (|d| below 1e-6 right after it)."""
+    if len(durations) < requested or len(reference) < requested or push_step >= requested:
+        return None
+    d = np.abs(np.array(durations[:requested]) / np.array(reference[:requested]) - 1.0)
+    d = d[push_step:]  # from the step after the pushed one
+    if len(d) < 2 or d[0] < 1e-6 or d[-1] <= 0.0:
+        return None
+    return float((d[-1] / d[0]) ** (1.0 / (len(d) - 1)))
