@@ -148,7 +148,7 @@ def build(plan: dict, folder: Path, parent: int) -> None:
             while queue and len(compilers.running) < max(1, int(plan["cpus"])):
                 lib, obj = queue.pop(0)
                 c_file = folder / obj["c"]
-                _write_c(folder / obj["function"], c_file)
+                _write_c(folder / obj["function"], obj["part"], c_file)
                 compilers.start(["-c", str(c_file), "-o", str(c_file.with_suffix(".o"))],
                                 c_file.with_suffix(".o"))  # fmt: skip
             for target in compilers.finished():  # FOLDER/<library index>/<function>.o
@@ -162,13 +162,24 @@ def build(plan: dict, folder: Path, parent: int) -> None:
         compilers.kill()
 
 
-def _write_c(saved: Path, c_file: Path) -> None:
-    """The C of a serialized CasADi function (the package and CasADi imported on first use)."""
+def _write_c(saved: Path, part: int, c_file: Path) -> None:
+    """The C of part ``part`` of a serialized function: the function itself (0), or its
+    kernel's Jacobian (1) or Hessian (2), built as :class:`NodeKernel` builds them (the package
+    and CasADi imported on first use)."""
     import casadi as ca
 
     from planar_biped.nlp import c_source
+    from planar_biped.nlp.kernel_form import NodeKernel
 
-    c_file.write_text(c_source.generated(ca.Function.deserialize(saved.read_text())))
+    if saved not in _KERNELS:
+        value = ca.Function.deserialize(saved.read_text())
+        _KERNELS[saved] = NodeKernel(value.name(), value, (), (), ())
+    kernel = _KERNELS[saved]
+    function = kernel.value if part == 0 else kernel.functions[part]
+    c_file.write_text(c_source.generated(function))
+
+
+_KERNELS: dict = {}  # serialized file -> its NodeKernel (derivatives built once)
 
 
 def _link(compilers: Compilers, spec: dict, folder: Path, cache: Path) -> None:

@@ -155,9 +155,11 @@ def building(stem: str) -> bool:
 
 
 class Build:
-    """One builder process building libraries (``jobs``: (functions, stem) each); the stems
-    another process is building are left out (:attr:`stems`). ``nice``: the builder's and
-    its compilers' priority lowered by that much (a build in the background)."""
+    """One builder process building libraries (``jobs``: (functions, stem) each: one
+    function, or a :class:`~planar_biped.nlp.kernel_form.NodeKernel`'s value, Jacobian and
+    Hessian); the stems another process is building are left out (:attr:`stems`).
+    ``nice``: the builder's and its compilers' priority lowered by that much (a build in
+    the background)."""
 
     def __init__(self, jobs: list[tuple[list[ca.Function], str]], *, nice: int = 0) -> None:
         command, limit = compiler(), timeout()
@@ -178,11 +180,13 @@ class Build:
                 locks.append(fd)
                 sub = self.folder / str(len(libraries))
                 sub.mkdir()
-                objects = []
-                for f in functions:
-                    (sub / f"{f.name()}.casadi").write_text(f.serialize())
-                    objects.append({"c": f"{sub.name}/{f.name()}.c", "weight": f.n_instructions(),
-                                    "function": f"{sub.name}/{f.name()}.casadi"})  # fmt: skip
+                # a kernel's derivatives are built again from its value by the builder (the
+                # same C; serializing them took 0.3 s per kernel of a first run)
+                saved = f"{sub.name}/{functions[0].name()}.casadi"
+                (self.folder / saved).write_text(functions[0].serialize())
+                objects = [{"c": f"{sub.name}/{f.name()}.c", "weight": f.n_instructions(),
+                            "function": saved, "part": part}
+                           for part, f in enumerate(functions)]  # fmt: skip
                 libraries.append({"stem": stem, "objects": objects})
             self.stems = [lib["stem"] for lib in libraries]
             self.weights = {o["c"]: o["weight"] for lib in libraries for o in lib["objects"]}
