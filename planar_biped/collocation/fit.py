@@ -17,18 +17,31 @@ import numpy as np
 
 from planar_biped.hzd.bezier import bernstein, bezier
 
-FIT_DEGREE = 20  # Bézier degree of the fitted virtual constraints
+FIT_DEGREES = (20, 16, 12, 10, 8, 6)  # tried in turn: the highest whose points stay in range
+LARGEST_POINT = np.pi  # [rad] a control point beyond it is the least squares oscillating
 
 
 def fit_virtual_constraints(
     theta: np.ndarray, theta_dot: np.ndarray, joints: np.ndarray, rates: np.ndarray,
-    degree: int = FIT_DEGREE,
+    degrees: tuple[int, ...] = FIT_DEGREES,
 ) -> dict | None:  # fmt: skip
-    """alpha (4 x (degree + 1)), theta_plus, theta_minus [rad] and the fit's largest errors
-    in q_b [rad] and in dq_b/ds of samples theta (n,), theta_dot (n,) [rad/s], joints and
-    their rates (n, 4); None when theta is not strictly increasing (no phase variable)."""
+    """alpha (4 x (degree + 1)), theta_plus, theta_minus [rad], the degree and the fit's
+    largest errors in q_b [rad] and in dq_b/ds of samples theta (n,), theta_dot (n,)
+    [rad/s], joints and their rates (n, 4): the highest of ``degrees`` whose control points
+    stay within LARGEST_POINT (a high degree fits the post-impact transients better, until
+    its least squares oscillates); None when theta is not strictly increasing (no phase
+    variable)."""
     if not np.all(np.diff(theta) > 0) or np.any(theta_dot <= 0):
         return None
+    for degree in degrees:
+        fit = _fit(theta, theta_dot, joints, rates, degree)
+        if np.abs(fit["alpha"]).max() <= LARGEST_POINT:
+            break
+    return fit
+
+
+def _fit(theta, theta_dot, joints, rates, degree: int) -> dict:
+    """The fit of one degree (module docstring)."""
     th_p, th_m = float(theta[0]), float(theta[-1])
     span = th_m - th_p
     s = (theta - th_p) / span

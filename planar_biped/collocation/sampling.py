@@ -72,11 +72,14 @@ def _phase_samples(problem, values: dict, phase: str, times: np.ndarray) -> dict
 
 
 def mesh_times(fractions: np.ndarray, duration: float, per_interval: int) -> np.ndarray:
-    """Times [s] from a phase's start: ``per_interval`` + 1 evenly spaced in each interval
-    of the mesh, the shared knots once (the samples are dense where the mesh is: a torque
-    spike that the refinement resolved is resolved by the samples too)."""
+    """Times [s] from a phase's start: ``per_interval`` + 1 in each interval of the mesh,
+    the shared knots once. The samples are dense where the mesh is (a torque spike that the
+    refinement resolved is resolved by the samples too) and closer together toward the knots
+    (Chebyshev-Lobatto spacing): the torques' slope jumps there, and a finite difference of
+    the samples across a knot (a reader's check of a = dv/dt) errs by that jump times the
+    samples' spacing."""
     knots = np.concatenate([[0.0], np.cumsum(fractions)]) / np.sum(fractions) * duration
-    local = np.linspace(0.0, 1.0, per_interval + 1)[:-1]
+    local = (1 - np.cos(np.pi * np.arange(per_interval) / per_interval)) / 2
     inner = (knots[:-1, None] + np.outer(np.diff(knots), local)).ravel()
     return np.concatenate([inner, [duration]])
 
