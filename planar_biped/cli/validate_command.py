@@ -17,6 +17,7 @@ from planar_biped.cli.arguments import check_folder, check_scheduler, check_writ
 from planar_biped.errors import BadInput
 
 ENGINES = ("mujoco",)
+MAX_STEPS = 1000  # a stated bound on robustness --steps (validate's is the library's)
 
 
 def _numbers(text: str, option: str, count: tuple[int, ...]) -> tuple[float, ...]:
@@ -146,6 +147,8 @@ def robustness(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     if args.jobs < 1:
         raise BadInput(f"--jobs must be at least 1, got {args.jobs}")
+    if not 1 <= args.steps <= MAX_STEPS:
+        raise BadInput(f"--steps must be between 1 and {MAX_STEPS}, got {args.steps}")
     if not 1 <= args.push_step <= args.steps:
         raise BadInput(f"--push-step must be between 1 and --steps {args.steps}")
     require_mujoco()
