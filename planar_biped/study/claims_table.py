@@ -79,6 +79,11 @@ def active_constraints(gait: Gait) -> list[tuple[str, float]]:
     return ranked[:ACTIVE_SHOWN]
 
 
+def _cell(text: str) -> str:
+    """A table cell: its own bars escaped (|Λx|/|Λz| would split the row)."""
+    return text.replace("|", "\\|")
+
+
 def claims_markdown(columns: dict[str, list[Claim]], per_degree: dict, active: dict,
                     command: str) -> str:  # fmt: skip
     """The table (claim, paper, one column per setting, holds?) and, per claim that fails in
@@ -91,15 +96,15 @@ def claims_markdown(columns: dict[str, list[Claim]], per_degree: dict, active: d
     for k, claim in enumerate(first):
         cells = [columns[label][k] for label in labels]
         verdict = " / ".join("yes" if c.holds else "no" for c in cells)
-        lines.append(f"| {claim.name} | {claim.paper} | "
-                     + " | ".join(c.measured for c in cells) + f" | {verdict} |")  # fmt: skip
+        measured = " | ".join(_cell(c.measured) for c in cells)
+        lines.append(f"| {claim.name} | {claim.paper} | {measured} | {verdict} |")
     failing = [c.name for k, c in enumerate(first) if not all(columns[x][k].holds for x in labels)]
     if failing:
         lines += ["", "## What changes with the degree (the failing claims)", "",
                   "| claim | " + " | ".join(f"degree {d}" for d in per_degree) + " |",
                   "| --- |" + " --- |" * len(per_degree)]  # fmt: skip
         for name in failing:
-            values = [next((c.measured for c in cl if c.name == name), "n/a")
+            values = [_cell(next((c.measured for c in cl if c.name == name), "n/a"))
                       for cl in per_degree.values()]  # fmt: skip
             lines.append(f"| {name} | " + " | ".join(values) + " |")
     lines += ["", "## Active constraints of the 2 m/s optima (sum of |multiplier| per name)", ""]
