@@ -77,13 +77,13 @@ def test_a_changed_urdf_builds_its_own_library(built: Path, tmp_path: Path) -> N
     assert len(_libraries(cache)) == 2
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated"])
-def test_a_corrupt_library_is_rebuilt(built: Path, tmp_path: Path, damage: str) -> None:
+def test_a_corrupt_library_is_rebuilt(built: Path, tmp_path: Path) -> None:
+    """(A truncated one: tests/nlp/test_cache_hardening.py, on a small kernel.)"""
     cache = tmp_path / "cache"
     cache.mkdir()
     (library,) = _libraries(built)
     good = library.read_bytes()
-    bad = b"\x7fELF not a library" * 100 if damage == "garbage" else good[: len(good) // 2]
+    bad = b"\x7fELF not a library" * 100
     (cache / library.name).write_bytes(bad)
     kinds, _ = _load(cache)
     assert kinds == ["External"] * 3
