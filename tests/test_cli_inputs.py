@@ -21,14 +21,14 @@ from planar_biped.model.humanoids import example_robot_data_dir
 
 @pytest.fixture(scope="module")
 def gaits(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """A walking gait file, and copies that claim running and another URDF."""
+    """A walking gait file, a running one and a walking copy that claims another URDF."""
     folder = tmp_path_factory.mktemp("warm")
     walking = optimal_gait("walking", 2.0)
     other = dict(walking.robot, urdf_sha256="0" * 64, name="other")
     other.pop("urdf_text", None)
     return {
         "walking": save_gait(walking, folder / "walking.json"),
-        "running": save_gait(dataclasses.replace(walking, gait="running"), folder / "run.json"),
+        "running": save_gait(optimal_gait("running", 2.0), folder / "run.json"),
         "other": save_gait(dataclasses.replace(walking, robot=other), folder / "other.json"),
     }
 

@@ -215,7 +215,7 @@ CASES: dict[str, tuple[list[str], list[str]]] = {
         f"replay: {name} gait file": case("replay {" + name + "} --html {html}", word)
         for name, word in {**GAIT_FILES, **GAIT_URDF}.items()
     },
-    "replay: --steps 0": case("replay {gait} --steps 0 --html {html}", "--steps", ">= 1"),
+    "replay: --steps 0": case("replay {gait} --steps 0 --html {html}", "--steps", "at least 1"),
     "replay: --html is a folder": case("replay {gait} --html {tmp}", "--html", "folder"),
     "replay: --html under a file": case("replay {gait} --html {under_a_file}", "cannot write"),
     "replay: missing gait argument": case("replay", "required", "gait"),

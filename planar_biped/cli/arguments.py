@@ -12,7 +12,7 @@ import math
 import re
 from typing import TYPE_CHECKING
 
-from planar_biped.defaults import MIN_DEGREE, MIN_FLIGHT_DEGREE, ProblemSettings
+from planar_biped.defaults import ProblemSettings
 from planar_biped.errors import BadInput
 
 if TYPE_CHECKING:
@@ -28,19 +28,9 @@ def robot_spec(args: argparse.Namespace) -> RobotSpec:
 
 
 def problem_settings(args: argparse.Namespace) -> ProblemSettings:
-    """--degree, --flight-degree, --nodes, --clearance, --min-flight, --max-torque-rate and
-    --braking-cost checked (BadInput naming the option)."""
-    if args.degree < MIN_DEGREE:
-        raise BadInput(
-            f"--degree (stance Bézier degree) must be at least {MIN_DEGREE}, got {args.degree}"
-        )
-    if args.flight_degree < MIN_FLIGHT_DEGREE:
-        raise BadInput(
-            f"--flight-degree (Bézier degree in flight) must be at least {MIN_FLIGHT_DEGREE}, "
-            f"got {args.flight_degree}"
-        )
-    if args.nodes < 2:
-        raise BadInput(f"--nodes (quadrature nodes) must be at least 2, got {args.nodes}")
+    """--clearance, --min-flight, --max-torque-rate and --braking-cost checked (BadInput
+    naming the option); --degree, --flight-degree and --nodes are bounded by their argparse
+    types (:func:`planar_biped.cli.options.bounded`)."""
     if not (math.isfinite(args.clearance) and args.clearance >= 0):
         raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
     if not (math.isfinite(args.min_flight) and args.min_flight > 0):

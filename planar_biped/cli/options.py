@@ -3,16 +3,48 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from planar_biped.defaults import (
     DEFAULT_DEGREE,
     DEFAULT_NODES,
     FLIGHT_DEGREE,
+    MIN_DEGREE,
     MIN_FLIGHT,
+    MIN_FLIGHT_DEGREE,
     SWING_CLEARANCE,
 )
 
 DEBUG_HELP = "show tracebacks of errors (anywhere on the command line)"
+# the stated maxima of the size options (docs/hardening.md): beyond them a run takes hours or
+# memory without end (--nodes 10000 used 1.67 GB and printed nothing for minutes)
+MAX_DEGREE = 20  # --degree, --flight-degree (a gait file's Bézier degree too)
+MAX_NODES = 200  # --nodes (quadrature nodes of a phase)
+MAX_INTERVALS = 160  # --intervals (the collocation's refinement stops there)
+MAX_STARTS = 100  # --starts
+MAX_JOBS = 256  # --jobs
+MAX_REPLAY_STEPS = 200  # replay --steps (the HTML file grows with them)
+MAX_SEQUENCE_STEPS = 100  # --steps-before, --steps-after of a sequence
+
+
+def bounded(lowest: int, highest: int) -> Callable[[str], int]:
+    """An argparse type: an integer from ``lowest`` to ``highest``, else argparse's one-line
+    error naming the option (exit 2)."""
+
+    def integer(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        if value < lowest:
+            raise argparse.ArgumentTypeError(f"must be at least {lowest}, got {value}")
+        if value > highest:
+            raise argparse.ArgumentTypeError(
+                f"must be at most {highest} (the stated maximum), got {value}"
+            )
+        return value
+
+    return integer
 
 
 def common() -> argparse.ArgumentParser:
@@ -48,18 +80,21 @@ def settings_options(p: argparse.ArgumentParser) -> None:
     (:class:`planar_biped.defaults.ProblemSettings`)."""
     p.add_argument(
         "--degree",
-        type=int,
+        type=bounded(MIN_DEGREE, MAX_DEGREE),
         default=DEFAULT_DEGREE,
         help="stance Bézier degree (default %(default)s)",
     )
     p.add_argument(
         "--flight-degree",
-        type=int,
+        type=bounded(MIN_FLIGHT_DEGREE, MAX_DEGREE),
         default=FLIGHT_DEGREE,
         help="Bézier degree of the joints in flight, running (default %(default)s)",
     )
     p.add_argument(
-        "--nodes", type=int, default=DEFAULT_NODES, help="quadrature nodes (default %(default)s)"
+        "--nodes",
+        type=bounded(2, MAX_NODES),
+        default=DEFAULT_NODES,
+        help="quadrature nodes (default %(default)s)",
     )
     p.add_argument(
         "--clearance",
@@ -92,6 +127,16 @@ def settings_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def jobs_option(p: argparse.ArgumentParser) -> None:
+    """--jobs N: parallel worker processes."""
+    p.add_argument(
+        "--jobs",
+        type=bounded(1, MAX_JOBS),
+        default=1,
+        help="parallel worker processes (default %(default)s)",
+    )
+
+
 def robot_override(p: argparse.ArgumentParser) -> None:
     """--robot URDF of simulate and replay: the gait's URDF when its recorded path is gone."""
     p.add_argument(
@@ -105,19 +150,9 @@ def robot_override(p: argparse.ArgumentParser) -> None:
 def starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False) -> None:
     """--starts N: multi-start (seeded random initial guesses; the cheapest converged kept);
     a sweep's continuations from both sides of each speed come on top of them."""
-
-    def positive(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = 0
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-        return value
-
     p.add_argument(
         "--starts",
-        type=positive,
+        type=bounded(1, MAX_STARTS),
         default=default,
         metavar="N",
         help=(
@@ -140,7 +175,7 @@ def method_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--intervals",
-        type=int,
+        type=bounded(4, MAX_INTERVALS),
         default=None,
         metavar="N",
         help="collocation: intervals of the first, uniform mesh (default 40; refined where "

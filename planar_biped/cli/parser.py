@@ -121,9 +121,7 @@ def _study_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     )
     options.model_options(p)
     p.add_argument("--out", default="sweep_out", help="output folder (default %(default)s)")
-    p.add_argument(
-        "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
-    )
+    options.jobs_option(p)
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -170,9 +168,7 @@ def _variation_studies(add: Callable[..., argparse.ArgumentParser]) -> None:
         "--robot", default="human_five_link", help="URDF path or shipped name (%(default)s)"
     )
     options.cp_option(p)
-    p.add_argument(
-        "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
-    )
+    options.jobs_option(p)
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster")
     options.starts_option(p, SWEEP_STARTS, sweep=True)
     p.set_defaults(run=study_commands.fidelity)
@@ -194,9 +190,7 @@ def _variation_studies(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--robot", default="human_five_link", help="URDF path or shipped name (%(default)s)"
     )
-    p.add_argument(
-        "--jobs", type=int, default=1, help="parallel worker processes (default %(default)s)"
-    )
+    options.jobs_option(p)
     p.set_defaults(run=study_commands.transition_vs_cp)
 
 
@@ -204,12 +198,24 @@ def _sim_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     """Simulate and replay: the closed loop and the viewer."""
     p = add("simulate", help="full-order closed-loop simulation of a gait or sequence file")
     p.add_argument("gait", help="gait file (planar_biped.gait) or sequence file")
-    p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
+    sequence_steps = options.bounded(0, options.MAX_SEQUENCE_STEPS)
     p.add_argument(
-        "--steps-before", type=int, default=3, help="sequence: steps of the first gait (3)"
+        "--steps",
+        type=options.bounded(1, commands.MAX_SIMULATED_STEPS),
+        default=10,
+        help=f"number of steps (default 10, at most {commands.MAX_SIMULATED_STEPS})",
     )
     p.add_argument(
-        "--steps-after", type=int, default=5, help="sequence: steps of the second gait (5)"
+        "--steps-before",
+        type=sequence_steps,
+        default=3,
+        help="sequence: steps of the first gait (3)",
+    )
+    p.add_argument(
+        "--steps-after",
+        type=sequence_steps,
+        default=5,
+        help="sequence: steps of the second gait (5)",
     )
     p.add_argument("--report", metavar="FILE", help="sequence: write the report as JSON")
     options.robot_override(p)
@@ -238,12 +244,20 @@ def _sim_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
         metavar="FILE",
         help="write one self-contained HTML file (no server, no network) instead of serving",
     )
-    p.add_argument("--steps", type=int, default=6, help="number of steps to show (default 6)")
     p.add_argument(
-        "--steps-before", type=int, default=2, help="sequence: steps before the transition"
+        "--steps",
+        type=options.bounded(1, options.MAX_REPLAY_STEPS),
+        default=6,
+        help=f"number of steps to show (default 6, at most {options.MAX_REPLAY_STEPS})",
     )
     p.add_argument(
-        "--steps-after", type=int, default=3, help="sequence: steps after the transition"
+        "--steps-before",
+        type=sequence_steps,
+        default=2,
+        help="sequence: steps before the transition",
+    )
+    p.add_argument(
+        "--steps-after", type=sequence_steps, default=3, help="sequence: steps after the transition"
     )
     options.robot_override(p)
     p.add_argument(
