@@ -132,6 +132,11 @@ def load_kernels(kernels: list[NodeKernel]) -> list[NodeKernel]:
     return [got if got is not None else k for got, k in zip(loaded, kernels, strict=True)]
 
 
+def in_cache(kernels: list[NodeKernel]) -> bool:
+    """Some of ``kernels`` (held uncompiled) have a library in the cache now."""
+    return any(cache.find(library_stem(k.value)) is not None for k in kernels)
+
+
 def load_functions(functions: list[ca.Function]) -> list[ca.Function]:
     """Each (SX) function compiled like the kernels, or itself as the fallback: the sampling
     functions of a gait's dense check (the same numbers bit for bit, 2-3 times faster)."""

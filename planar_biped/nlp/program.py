@@ -81,7 +81,7 @@ class NLP:
         self._tied: list[tuple[str, ca.SX]] = []  # (variable, its target) in tie order
         self._kernel_built: tuple[dict, dict] | None = None  # the problem and derivatives
         self._generation = -1  # compiled.generation() when the kernels were loaded
-        self._uncompiled = False  # some of them were not compiled (yet)
+        self._uncompiled: list[NodeKernel] = []  # those not compiled (yet)
         self._expanded: list[ca.SX] = []  # the kernel calls' terms, expanded (:meth:`inline`)
         self._targets: tuple[int, ca.Function] | None = None  # (ties, their function)
         self.kernel_loader = kernel_loader
@@ -292,7 +292,7 @@ class NLP:
             self._generation = compiled.generation()
             kernels = {c.kernel.name: c.kernel for c in self._calls}
             loaded = dict(zip(kernels, self.kernel_loader(list(kernels.values())), strict=True))
-            self._uncompiled = any(loaded[name] is kernel for name, kernel in kernels.items())
+            self._uncompiled = [k for name, k in kernels.items() if loaded[name] is k]
             problem, options = kernel_derivatives(
                 self.x, self.p, self._objective, ca.vertcat(*self._g), self._calls, loaded
             )
@@ -303,7 +303,10 @@ class NLP:
         """Once a background build has put kernels into the cache, the problem and solvers
         are made again from them (the same numbers bit for bit, faster)."""
         built = self._kernel_built is not None and self.kernel_loader is not uncompiled
-        if built and self._uncompiled and compiled.generation() != self._generation:
+        if not (built and self._uncompiled) or compiled.generation() == self._generation:
+            return
+        self._generation = compiled.generation()
+        if compiled.in_cache(self._uncompiled):  # another build's end changes nothing here
             self._kernel_built = None
             self._solvers.clear()
 

@@ -318,3 +318,24 @@ def test_a_running_solve_switches_to_the_compiled_kernels(folder, monkeypatch) -
     again = compiled.load_kernel(tiny(3))
     for a, b in zip(first.value(*point), again.value(*point), strict=True):
         assert np.array_equal(np.asarray(a), np.asarray(b))  # bit for bit
+
+
+def test_an_nlp_switches_to_the_compiled_kernels_at_its_next_solve(folder, monkeypatch) -> None:
+    """The NLP's first solve runs on the uncompiled kernel while it is built; once the
+    library is in the cache the next solve is made again from it, to the same optimum."""
+    from planar_biped.nlp.program import NLP
+
+    monkeypatch.setenv("PLANAR_BIPED_COMPILE", "background")
+    nlp = NLP(kernel_loader=compiled.load_kernels)
+    u = nlp.variable("u", 3, lower=-1.0, upper=1.0)
+    terms = nlp.node(tiny(5), u, nlp.parameter("a"))
+    nlp.objective = ca.sumsqr(terms - 0.5)
+    nlp.build()
+    first = nlp.solve(np.full(3, 0.1), {"a": 2.0})
+    assert [k.name for k in nlp._uncompiled] == ["tiny_5"]
+    before = compiled._state["generation"]
+    until(lambda: compiled.generation() != before)
+    second = nlp.solve(np.full(3, 0.1), {"a": 2.0})
+    assert nlp._uncompiled == []
+    assert first.converged and second.converged
+    assert np.array_equal(first.x, second.x) and first.iterations == second.iterations
