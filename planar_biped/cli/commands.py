@@ -238,7 +238,7 @@ def replay(args: argparse.Namespace) -> int:
         path = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, html=args.html)
         print(f"wrote {path} (open it in a web browser)")
         return 0
-    vis = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, live=True)
+    vis = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, live=True, host=args.host)
     print(f"replaying {args.gait} at {vis.url()} (Ctrl-C to stop)", flush=True)
     try:
         _wait_until_interrupted()

@@ -263,6 +263,12 @@ def _sim_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--no-grf", action="store_true", help="do not draw the ground reaction force arrow"
     )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address the live viewer listens on (default %(default)s, this machine only; "
+        "0.0.0.0 for every network)",
+    )
     p.set_defaults(run=commands.replay)
 
 

@@ -31,6 +31,7 @@ from planar_biped.errors import BadInput
 from planar_biped.files import atomic_write_text
 from planar_biped.viz.frames import Frames, frame_status, steps_of
 from planar_biped.viz.meshcat_html import RecordingWindow, import_meshcat, recorded_html
+from planar_biped.viz.meshcat_server import LOOPBACK, live_viewer
 
 if TYPE_CHECKING:
     from planar_biped.gait import Gait
@@ -314,6 +315,7 @@ def replay(
     slowdown: float = 1.0,
     grf_scale: float = GRF_SCALE,
     follow: bool = True,
+    host: str = LOOPBACK,
 ) -> Any:
     """Replay ``steps`` steps of a gait in meshcat, seen from the robot's right side.
 
@@ -321,7 +323,8 @@ def replay(
       written (atomically) as ONE self-contained HTML file (three.js inlined, no http(s)
       fetch, no CDN). Returns the :class:`~pathlib.Path`.
     - ``live=True`` or ``viewer=<meshcat.Visualizer>``: draws into that viewer (a new one
-      starts ``meshcat-server`` on 127.0.0.1 and prints its URL). Returns the Visualizer;
+      starts a meshcat server listening on ``host`` only, 127.0.0.1 by default, that ends
+      with this process: :mod:`planar_biped.viz.meshcat_server`). Returns the Visualizer;
       stop a server it started with ``vis.window.server_proc.terminate()``.
     - otherwise: returns a :class:`Replay` (``.html``, ``.save(path)``), which a Jupyter
       notebook displays inline.
@@ -337,7 +340,7 @@ def replay(
 
     The HTML page loops the animation; ``page.html#t=1.5`` opens it paused at 1.5 s.
     """
-    meshcat = import_meshcat()
+    import_meshcat()  # BadInput naming the extra to install when meshcat is missing
     if html is not None and (live or viewer is not None):
         raise BadInput("replay: give either html=<file> or live=True / viewer=..., not both")
     if robot is None:
@@ -350,7 +353,7 @@ def replay(
     options = {"fps": fps, "grf": grf, "grf_scale": grf_scale, "follow": follow}
 
     if html is None and (live or viewer is not None):
-        vis = viewer if viewer is not None else meshcat.Visualizer()
+        vis = viewer if viewer is not None else live_viewer(host)
         _build_scene(vis, robot, frames, gait, **options)
         if open_browser:
             vis.open()
