@@ -96,17 +96,62 @@ def table1_block() -> str:
 
 
 def headline_block() -> str:
-    """The transition speed at the paper's setting (docs/sweep.json) and the cots at 2 m/s."""
+    """The transition at the paper's setting (docs/sweep.json) and as the parametrization grows
+    (docs/convergence.json: stance degrees, the torque-rate bound, the collocation limit)."""
     sweep = _json("sweep.json")
-    settings = sweep["settings"]
-    transition = sweep["transition"]
+    settings, transition = sweep["settings"], sweep["transition"]
     walk, run = (_row(sweep, g)["metrics"]["cot"] for g in ("walking", "running"))
-    return (
+    lines = [
         f"At the paper's parametrization (stance Bézier degree {settings['degree']}, flight "
-        f"degree {settings.get('flight_degree', 3)}), **running becomes cheaper than walking at "
-        f"{transition['speed']:.2f} m/s** (cot {transition['cot']:.3f}); at 2 m/s walking costs "
-        f"{walk:.4f} and running {run:.4f}. The paper finds 2.05 m/s, humans about 2 m/s.\n"
+        f"degree {settings.get('flight_degree', 3)}) **running becomes cheaper than walking at "
+        f"{transition['speed']:.2f} m/s** (`planar-biped sweep`; at 2 m/s walking costs "
+        f"{walk:.4f}, running {run:.4f}); the paper finds 2.05 m/s, humans about 2 m/s."
+    ]
+    if (DOCS / "convergence.json").is_file():
+        lines.append(_converged_sentence(_json("convergence.json")))
+    return " ".join(lines) + "\n"
+
+
+def _converged_sentence(doc: dict) -> str:
+    """The transition against the stance degree, and the collocation limit when solved."""
+    by_degree = {
+        s["degree"]: s
+        for s in doc["settings"]
+        if s["family"] == "stance degree" and s["transition"]
+    }
+    top = max(by_degree)
+    rich = [by_degree[d]["transition"]["speed"] for d in by_degree if d >= top - 3]
+    rate = next(
+        (s for s in doc["settings"] if s["family"] == "torque rate" and s["degree"] == top), None
     )
+    text = (
+        f"The crossing belongs to that parametrization, not to the robot: at stance degrees "
+        f"{top - 3}-{top} it lies at **{min(rich):.2f}-{max(rich):.2f} m/s**"
+    )
+    if rate and rate["transition"]:
+        text += (
+            f" ({rate['transition']['speed']:.2f} m/s at degree {top} with a "
+            f"{rate['max_torque_rate']:.0e}".replace("e+0", "e")
+            + " N m/s torque-rate bound)"
+        )
+    text += f", and it has not converged by degree {top} (`planar-biped convergence`)."
+    limit = doc.get("collocation") or {}
+    if limit.get("transition"):
+        text += (
+            f" The parametrization-free optimum (direct collocation with free torques) crosses "
+            f"at **{limit['transition']['speed']:.2f} m/s**"
+        )
+    elif "walking" in limit.get("at_2", {}):
+        text += " The parametrization-free optimum (direct collocation with free torques)"
+    else:
+        return text
+    walk = limit.get("at_2", {}).get("walking")
+    if walk:
+        text += (
+            f"{',' if limit.get('transition') else ''} walks at 2 m/s for cot {walk['cot']:.4f}, "
+            f"{1 - walk['cot'] / by_degree[top]['at_2']['walking']['cot']:.0%} below degree {top}"
+        )
+    return text + "."
 
 
 SUBPACKAGES = [
