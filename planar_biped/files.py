@@ -59,6 +59,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
                 fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600)
             except FileExistsError:  # another writer's name (1 in 2**64): not ours to remove
                 tmp = None
+        assert tmp is not None  # the loop ends once it has made the file
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()

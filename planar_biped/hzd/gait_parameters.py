@@ -51,9 +51,10 @@ def check_parameters(gait: str, parameters: dict[str, Any]) -> None:
                 f"parameters.{name} is {value:g} rad, beyond ±{MAX_PHASE_ANGLE:.4g} rad (the "
                 "stance leg's angle from the vertical)"
             )
-    if None not in theta and not theta[0] < theta[1]:
+    plus, minus = theta
+    if plus is not None and minus is not None and not plus < minus:
         raise GaitFileError(
-            f"parameters.theta_plus {theta[0]:g} rad is not below theta_minus {theta[1]:g} rad "
+            f"parameters.theta_plus {plus:g} rad is not below theta_minus {minus:g} rad "
             "(the phase variable increases through the stance)"
         )
     flight = parameters.get("flight_duration")

@@ -102,7 +102,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     def on_host(self: Any, port: int, address: str = "", **kwargs: Any) -> Any:
         return listen(self, port, address=args.host, **kwargs)
 
-    tornado.web.Application.listen = on_host  # meshcat passes no address: every interface
+    # meshcat gives no address (every interface): this process's server listens on --host
+    tornado.web.Application.listen = on_host  # type: ignore[method-assign, assignment]
     bridge = ZMQWebSocketBridge(host=args.host)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     with open(os.devnull, "wb") as null:  # nobody reads stdout any more
