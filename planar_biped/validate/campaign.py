@@ -32,6 +32,7 @@ from planar_biped.validate.robustness import (
     Case,
     cases,
     decay,
+    extrapolated_recovery,
     recovery,
     run_case,
 )
@@ -124,6 +125,12 @@ def _said(record: dict) -> str:
     return f"{record['survived']}/{record['requested']} steps, {record['verdict']}"
 
 
+def _recovery_cell(measured: int | str | None, extrapolated: float | None) -> str:
+    if measured is not None:
+        return str(measured)
+    return "never" if extrapolated is None else f"never (~{extrapolated:.0f} extrapolated)"
+
+
 def _percent(x: float | None) -> str:
     return "" if x is None or not math.isfinite(x) else f"{100 * x:+.2f} %"
 
@@ -162,6 +169,7 @@ class RobustnessReport:
                 args = (r["durations"], base["durations"], step, r["requested"]) if base else None
                 row["recovery"] = recovery(*args) if args else None
                 row["decay"] = decay(*args) if args else None
+                row["extrapolated_recovery"] = extrapolated_recovery(*args) if args else None
             if r["kind"] in ("nominal", "epsilon"):
                 pin = self._find("poincare", eps) or {}
                 row["eigenvalue"], row["on_orbit"] = pin.get("eigenvalue"), pin.get("on_orbit")
@@ -187,7 +195,7 @@ class RobustnessReport:
                 r["verdict"] + (f" ({r['problems'][0]})" if r.get("problems") else ""),
                 _percent(r["speed_deviation"]),
                 _percent(r["period_deviation"]),
-                "never" if rec is None else str(rec),
+                _recovery_cell(rec, r.get("extrapolated_recovery")),
                 "" if r.get("decay") is None else f"{r['decay']:.3f}",
                 "" if lam is None else f"{lam:.3f}",
                 "" if orbit is None else f"{orbit}/{r['requested']}",
@@ -230,21 +238,25 @@ class RobustnessReport:
             ax.axhline(steps, color="k", ls="--", lw=0.8)
             ax.set(xlabel=label, ylabel="steps survived", title=title, ylim=(0, steps + 1))
         axes[0].legend()
-        pts = [
-            (r["eigenvalue"], r["recovery"], r["value"])
-            for r in rows
-            if r["kind"] == "epsilon" and r.get("eigenvalue") is not None
-        ]
         ax = axes[2]
-        for lam, rec, eps in pts:
-            y = steps if rec is None else rec
-            ax.plot(lam, y, "x" if rec is None else "o", color="C3" if rec is None else "C0")
-            ax.annotate(f"eps {eps:g}", (lam, y), textcoords="offset points", xytext=(4, 4))
+        for r in rows:
+            if r["kind"] != "epsilon" or r.get("eigenvalue") is None:
+                continue
+            lam, rec, ext = r["eigenvalue"], r.get("recovery"), r.get("extrapolated_recovery")
+            if rec is None and ext is None:
+                ax.plot(lam, 0, "x", color="C3")  # fell, or never decays
+                label = f"eps {r['value']:g}: fell"
+                y = 0
+            else:
+                y = rec if rec is not None else ext
+                ax.plot(lam, y, "o", color="C0", mfc="C0" if rec is not None else "none")
+                label = f"eps {r['value']:g}"
+            ax.annotate(label, (lam, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
         ax.axvline(1.0, color="k", ls="--", lw=0.8)
         ax.set(
             xlabel="dominant Poincaré |eigenvalue| (Pinocchio)",
-            ylabel=f"steps to recover ({RECOVERY_PUSH:g} N s push; x: never)",
-            title=title,
+            ylabel=f"steps to recover, {RECOVERY_PUSH:g} N s push",
+            title=f"{title} (open: extrapolated; x: fell)",
         )
         ax = axes[3]
         pts = [

@@ -19,6 +19,7 @@ JSON-able record; :mod:`.campaign` runs them and turns records into the table an
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -165,3 +166,16 @@ def decay(
     if len(d) < 2 or d[0] < 1e-6 or d[-1] <= 0.0:
         return None
     return float((d[-1] / d[0]) ** (1.0 / (len(d) - 1)))
+
+
+def extrapolated_recovery(
+    durations: list[float], reference: list[float], push_step: int, requested: int
+) -> float | None:
+    """Steps after the push until the step-duration deviation is within ``RECOVERED``,
+    extrapolated from the first step after it at the measured :func:`decay` (for a run too
+    short to see it); None if there is no decay below 1."""
+    rate = decay(durations, reference, push_step, requested)
+    if rate is None or not rate < 1.0:
+        return None
+    d0 = abs(durations[push_step] / reference[push_step] - 1.0)
+    return 1.0 + max(0.0, math.log(d0 / RECOVERED) / math.log(1.0 / rate))

@@ -56,3 +56,18 @@ def test_recovery_counts_the_steps_until_the_durations_are_back():
     assert recovery([0.3, 0.306, 0.306, 0.306, 0.306, 0.306], base, 2, 6) is None
     assert recovery([0.3, 0.306], base, 2, 6) is None
     assert recovery(base, base, 2, 6) == 0
+
+
+def test_a_geometric_return_has_its_ratio_as_decay_and_its_extrapolated_recovery():
+    """Deviation 2 % x 0.9^k after a push at step 2 of 8: decay 0.9 a step, and within
+    0.5 % after 1 + ln(4) / ln(1 / 0.9) = 14.2 steps (more than the run shows)."""
+    import math
+
+    from planar_biped.validate.robustness import decay, extrapolated_recovery
+
+    base = [0.3] * 8
+    durations = [0.3, 0.3] + [0.3 * (1 + 0.02 * 0.9**k) for k in range(6)]
+    assert decay(durations, base, 2, 8) == pytest.approx(0.9, rel=1e-9)
+    expected = 1 + math.log(4) / math.log(1 / 0.9)
+    assert extrapolated_recovery(durations, base, 2, 8) == pytest.approx(expected, rel=1e-9)
+    assert recovery(durations, base, 2, 8) is None
