@@ -17,8 +17,9 @@ One line per figure: ``name: value | previous | target``. The figures:
   --quick);
 - ``walking_solve_cold`` / ``_warm``, ``running_solve_cold`` / ``_warm``: IPOPT at 2 m/s from
   the default guess, and from the 2.1 m/s solution with its multipliers, compiled kernels (the
-  NLP and its IPOPT instance built beforehand; median of 5, 3 with --quick), with
-  ``--previous REV`` also for that git revision's code (the hot path must not get slower);
+  NLP and its IPOPT instance built beforehand; the median of 4 rounds of 5 solves, 3 with
+  --quick), with ``--previous REV`` also for that git revision's code, the two in turn (the
+  hot path must not get slower);
 - ``peak_memory``: the peak resident memory of one optimize process.
 
 Timings on a shared machine are noisy: only ratios of figures measured side by side in one run
@@ -205,30 +206,39 @@ def _sweep_points(folder: str) -> dict:
 
 def solve_figures(results: dict, repeats: int, previous: Path | None) -> None:
     """Cold and warm IPOPT times at 2 m/s, this code and (when given) the previous one's,
-    each in a process of its own with its own filled cache, run in turn."""
+    each in a process of its own with its own filled cache: :data:`ROUNDS` rounds, the two in
+    turn, the order swapped each round (a machine's speed drifts: timed one after the other,
+    running's solves came out 1.6x apart one way, interleaved 0.9x), medians of all."""
     folder = tempfile.mkdtemp(prefix="planar_biped_bench_")
     sources = {"new": REPOSITORY, **({"previous": previous} if previous else {})}
     try:
         for gait in ("walking", "running"):
-            figures = {}
-            for kind, source in sources.items():
-                env = environment(os.path.join(folder, kind), source)
-                env["PLANAR_BIPED_COMPILE"] = "wait"  # the kernels compiled before the timing
-                command = [sys.executable, "-c", SOLVES, gait, str(repeats)]
-                done = subprocess.run(command, env=env, capture_output=True, text=True,
-                                      check=True, cwd=folder)  # fmt: skip
-                figures[kind] = json.loads(done.stdout.strip().splitlines()[-1])
+            runs: dict[str, list[dict]] = {kind: [] for kind in sources}
+            for k in range(ROUNDS):
+                for kind in sorted(sources, reverse=bool(k % 2)):
+                    env = environment(os.path.join(folder, kind), sources[kind])
+                    env["PLANAR_BIPED_COMPILE"] = "wait"  # compiled before the timing
+                    command = [sys.executable, "-c", SOLVES, gait, str(repeats)]
+                    done = subprocess.run(command, env=env, capture_output=True, text=True,
+                                          check=True, cwd=folder)  # fmt: skip
+                    runs[kind].append(json.loads(done.stdout.strip().splitlines()[-1]))
+            figures = {kind: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
+                       for kind, rs in runs.items()}  # fmt: skip
             new, old = figures["new"], figures.get("previous")
             for label in ("cold", "warm"):
                 results[f"{gait}_solve_{label}"] = new[label]
                 report(f"{gait}_solve_{label}", new[label], old and old[label])
-                iterations = f" | previous {old[label + '_iterations']}" if old else ""
-                print(f"{gait}_{label}_iterations: {new[label + '_iterations']}{iterations}")
+                iterations = f" | previous {old[label + '_iterations']:g}" if old else ""
+                print(f"{gait}_{label}_iterations: {new[label + '_iterations']:g}{iterations}")
             if old:
-                print(f"{gait}_warm_new_over_previous: {new['warm'] / old['warm']:.3g}x; "
-                      f"cot {new['cold_cot']:.10f} | previous {old['cold_cot']:.10f}")  # fmt: skip
+                print(f"{gait}_new_over_previous: cold {new['cold'] / old['cold']:.3g}x, warm "
+                      f"{new['warm'] / old['warm']:.3g}x; cot {new['cold_cot']:.10f} | "
+                      f"previous {old['cold_cot']:.10f}")  # fmt: skip
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+ROUNDS = 4  # of the solve figures, the new and the previous code in turn
 
 
 def checkout(revision: str, folder: str) -> Path:
