@@ -140,21 +140,17 @@ def test_at_epsilon_0_1_a_small_offset_grows_about_1_9_fold_a_step(gait):
     """eps = 0.1 s: the orbit is unstable. A 1e-7 offset of the post-impact state grows
     geometrically (the dominant Poincaré eigenvalues are a complex pair of modulus 1.88 for
     walking, so the distance oscillates as it grows), which the closed loop started on the
-    orbit never shows; at the default eps = 0.05 s the same offset decays."""
+    orbit never shows (at the default eps = 0.05 s the same offset decays:
+    test_perturbed_start_converges_back_to_the_orbit)."""
     from planar_biped.sim.controller import PDGains
 
-    def distances(eps: float) -> np.ndarray:
-        gains = PDGains.critically_damped(eps)
-        start = simulate(gait, steps=1, gains=gains, eigenvalues=False).post_impact_states[0]
-        result = simulate(gait, steps=12, perturbation=1e-7, gains=gains, eigenvalues=False)
-        assert result.failure == ""
-        return np.array([np.linalg.norm(z - start) for z in result.post_impact_states])
-
-    d = distances(0.1)
+    gains = PDGains.critically_damped(0.1)
+    start = simulate(gait, steps=1, gains=gains, eigenvalues=False).post_impact_states[0]
+    result = simulate(gait, steps=12, perturbation=1e-7, gains=gains, eigenvalues=False)
+    assert result.failure == ""
+    d = np.array([np.linalg.norm(z - start) for z in result.post_impact_states])
     rate = (d[12] / d[2]) ** (1 / 10)  # geometric mean growth a step
     assert 1.5 < rate < 2.6, rate
-    d = distances(0.05)
-    assert d[12] < d[2]
 
 
 @pytest.mark.slow
