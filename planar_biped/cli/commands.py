@@ -42,8 +42,6 @@ def simulate(args: argparse.Namespace) -> int:
         raise BadInput(f"--perturb must be a non-negative number, got {args.perturb}")
     if not (math.isfinite(args.epsilon) and args.epsilon > 0):
         raise BadInput(f"--epsilon must be a time constant > 0 [s], got {args.epsilon}")
-    if not 1 <= args.steps <= MAX_SIMULATED_STEPS:
-        raise BadInput(f"--steps must be between 1 and {MAX_SIMULATED_STEPS}, got {args.steps}")
     if is_sequence_file(args.gait):
         return simulate_sequence(args)
     gait = load_gait(args.gait)
