@@ -45,7 +45,10 @@ nav:
       - What the package refuses: hardening.md
   - Results:
       - Results: results.md
+      - Convergence in the parametrization: convergence.md
+      - The paper's claims: claims.md
       - Fidelity to the paper: fidelity.md
+      - Validation in MuJoCo: validation.md
       - Performance: performance.md
   - Notebooks:
       - The model: notebooks/01_model.ipynb
