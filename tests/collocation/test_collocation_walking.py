@@ -23,7 +23,7 @@ from planar_biped.gaits.optimize import optimize_gait
 from planar_biped.hzd.phase import phase_weights
 from planar_biped.model.robot import load_robot
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1800)]  # 6 min on a loaded 2-core machine
 SPEED = 2.0  # [m/s]
 
 
