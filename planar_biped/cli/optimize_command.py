@@ -49,8 +49,8 @@ def collocation_summary(gait: Gait) -> str:
         f"2N ({rule}); largest defect {p['max_defect']:.2g}; peak torque rate "
         f"{p['peak_torque_rate']:.3g} N m/s; at the effort limit: {at_limit or 'none'}; theta "
         f"{'monotone' if p['theta_monotone'] else 'NOT monotone'}; virtual constraints: "
-        + ("none (theta not monotone)" if fit is None else f"Bézier degree {p['fit_degree']} in "
-           f"theta, fit error {fit:.2g} rad")
+        + ("none (theta not monotone, or no Bézier within pi)" if fit is None
+           else f"Bézier degree {p['fit_degree']} in theta, fit error {fit:.2g} rad")
     )  # fmt: skip
 
 

@@ -30,14 +30,14 @@ def fit_virtual_constraints(
     [rad/s], joints and their rates (n, 4): the highest of ``degrees`` whose control points
     stay within LARGEST_POINT (a high degree fits the post-impact transients better, until
     its least squares oscillates); None when theta is not strictly increasing (no phase
-    variable)."""
+    variable) or no degree stays in range."""
     if not np.all(np.diff(theta) > 0) or np.any(theta_dot <= 0):
         return None
     for degree in degrees:
         fit = _fit(theta, theta_dot, joints, rates, degree)
         if np.abs(fit["alpha"]).max() <= LARGEST_POINT:
-            break
-    return fit
+            return fit
+    return None
 
 
 def _fit(theta, theta_dot, joints, rates, degree: int) -> dict:

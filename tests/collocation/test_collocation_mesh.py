@@ -113,3 +113,26 @@ def test_bad_input_is_one_line_naming_it(arguments, named):
     with pytest.raises(BadInput, match=named) as raised:
         optimize_collocation(**arguments)
     assert "\n" not in str(raised.value)
+
+
+def _transient(steepness: float):
+    """theta, theta_dot and 4 joints with a tanh transient after the impact (s = 0)."""
+    s = np.linspace(0, 1, 2001)
+    theta, rate = -0.3 + 0.6 * s, np.full_like(s, 2.0)
+    joint = 0.3 * np.tanh(steepness * s) + 0.1 * s  # [rad]
+    rates = np.gradient(joint, theta) * rate
+    return s, theta, rate, np.tile(joint, (4, 1)).T, np.tile(rates, (4, 1)).T
+
+
+def test_the_fit_lowers_its_degree_until_its_points_stay_in_range():
+    """A joint with a sharp transient after the impact (as the collocation's hips): degrees
+    20-12 oscillate beyond pi, so degree 10 is taken, every point within pi, and its error is
+    reported as it is (not zero); steeper still, no degree fits and there is no fit."""
+    s, theta, rate, joints, rates = _transient(20.0)
+    fit = fit_virtual_constraints(theta, rate, joints, rates)
+    assert fit["fit_degree"] == 10
+    assert np.abs(fit["alpha"]).max() <= np.pi
+    h = bezier(fit["alpha"], s)[0]
+    assert fit["fit_error"] == pytest.approx(np.abs(h - joints.T).max())
+    assert fit["fit_error"] > 1e-3
+    assert fit_virtual_constraints(*_transient(80.0)[1:]) is None
