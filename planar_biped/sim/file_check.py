@@ -38,6 +38,7 @@ MASS_TOLERANCE = 1e-9  # [relative] robot.mass against the URDF
 CLOSED_LOOP_TOLERANCE = 0.01  # [relative] step duration and length, last simulated step
 DYNAMICS_TOLERANCE = 1e-4  # [relative] equations-of-motion residual of the samples
 OUTPUT_TOLERANCE = (1e-6, 1e-5)  # [rad], [rad/s] the samples' |y| and |y_dot|
+FIT_MARGIN = 1.05  # a collocation file's |y| may exceed its stated fit_error by 5 %
 LOADED = 0.01  # [weight] friction is judged where F_z exceeds this
 ACTUATION = np.vstack([np.zeros((3, 4)), np.eye(4)])  # S (7x4)
 
@@ -142,14 +143,28 @@ def sample_claims(gait: Gait, robot: Robot) -> list[Claim]:
         Claim("trajectory", "URDF's equations of motion", 0.0, residual, residual,
               DYNAMICS_TOLERANCE),
     ]  # fmt: skip
-    for what, error, tol in zip(("|y| [rad]", "|y_dot| [rad/s]"), constraint_errors(gait, robot),
-                                OUTPUT_TOLERANCE, strict=True):  # fmt: skip
-        claims.append(Claim("parameters", f"virtual constraints at the samples, {what}",
-                            0.0, error, error, tol))  # fmt: skip
+    claims += _constraint_claims(gait, robot)
     mass = gait.robot.get("mass")
     if isinstance(mass, int | float):
         claims.append(_relative("robot.mass", "URDF", mass, robot.mass, MASS_TOLERANCE))
     return claims
+
+
+def _constraint_claims(gait: Gait, robot: Robot) -> list[Claim]:
+    """The samples on the file's virtual constraints: exactly for a Bézier optimum (its
+    samples are the orbit of those constraints), within the stated ``fit_error`` [rad] for a
+    collocation gait (its constraints are fitted through free-torque samples; the file
+    states no velocity fit, so |y_dot| is not a claim of it)."""
+    y, y_dot = constraint_errors(gait, robot)
+    where = "virtual constraints at the samples"
+    fit = gait.parameters.get("fit_error")
+    if gait.parameters.get("method") == "collocation" and isinstance(fit, int | float):
+        tol = FIT_MARGIN * fit + OUTPUT_TOLERANCE[0]
+        return [Claim("parameters", f"{where} fitted to {fit:.2g} rad, |y| [rad]", fit, y, y, tol)]
+    return [
+        Claim("parameters", f"{where}, |y| [rad]", 0.0, y, y, OUTPUT_TOLERANCE[0]),
+        Claim("parameters", f"{where}, |y_dot| [rad/s]", 0.0, y_dot, y_dot, OUTPUT_TOLERANCE[1]),
+    ]
 
 
 def closed_loop_claims(gait: Gait, steps: list) -> list[Claim]:

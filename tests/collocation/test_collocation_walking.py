@@ -105,3 +105,14 @@ def test_a_torque_rate_bound_holds_on_the_samples():
     assert gait.parameters["peak_torque_rate"] <= bound * (1 + 1e-6)
     u, t = gait.trajectory.u, gait.trajectory.t
     assert np.abs(np.diff(u, axis=0) / np.diff(t)[:, None]).max() <= bound * (1 + 1e-3)
+
+
+def test_the_closed_loop_on_the_fitted_constraints_reproduces_the_file(optimum):
+    """simulate's verdict on a collocation file: the samples lie within the stated fit error
+    of the fitted virtual constraints, and the paper's controller on those constraints
+    reproduces the file's step duration and length within 1 % (the full-order closed loop)."""
+    from planar_biped.cli import main
+
+    path, gait = optimum
+    assert gait.parameters["fit_error"] < 0.1  # [rad]
+    assert main(["simulate", str(path), "--steps", "4", "--no-eigenvalues"]) == 0
