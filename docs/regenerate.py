@@ -136,22 +136,37 @@ def _converged_sentence(doc: dict) -> str:
         )
     text += f", and it has not converged by degree {top} (`planar-biped convergence`)."
     limit = doc.get("collocation") or {}
-    if limit.get("transition"):
-        text += (
-            f" The parametrization-free optimum (direct collocation with free torques) crosses "
-            f"at **{limit['transition']['speed']:.2f} m/s**"
-        )
-    elif "walking" in limit.get("at_2", {}):
-        text += " The parametrization-free optimum (direct collocation with free torques)"
-    else:
+    at_2, bezier = limit.get("at_2", {}), by_degree[top]["at_2"]
+    costs = [(g, at_2[g]["cot"], 1 - at_2[g]["cot"] / bezier[g]["cot"]) for g in at_2]
+    if not costs:
         return text
-    walk = limit.get("at_2", {}).get("walking")
-    if walk:
-        text += (
-            f"{',' if limit.get('transition') else ''} walks at 2 m/s for cot {walk['cot']:.4f}, "
-            f"{1 - walk['cot'] / by_degree[top]['at_2']['walking']['cot']:.0%} below degree {top}"
-        )
+    text += " The parametrization-free optimum (direct collocation with free torques) costs " + (
+        " and ".join(f"{cot:.4f} {g}" for g, cot, _ in costs)
+        + " at 2 m/s ("
+        + " and ".join(f"{gain:.0%}" for _, _, gain in costs)
+        + f" below degree {top})"
+    )
+    if limit.get("transition"):
+        text += f" and crosses at **{limit['transition']['speed']:.2f} m/s**"
+    elif limit.get("transition_reason"):
+        text += f"; its crossing: {limit['transition_reason']}"
     return text + "."
+
+
+def cli_block() -> str:
+    """Every subcommand's usage and one-line help, from the parser itself."""
+    import argparse
+
+    from planar_biped.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    out = ["```"]
+    for name, command in sub.choices.items():
+        usage = " ".join(command.format_usage().split()).removeprefix("usage: ")
+        out += [f"# {helps[name]}", usage]
+    return "\n".join([*out, "```"]) + "\n"
 
 
 SUBPACKAGES = [
@@ -203,6 +218,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "table1": table1_block,
     "headline": headline_block,
     "modules": modules_block,
+    "cli": cli_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
