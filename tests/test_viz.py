@@ -102,7 +102,7 @@ def synthetic_gait(tmp_path: Path, *, grf: np.ndarray | None = None) -> Path:
             "mass": 80.0,
         },
         metrics=metrics,
-        parameters={"synthetic": True},
+        parameters={"method": "synthetic"},  # no orbit: a kinematic step, not an HZD optimum
         trajectory=trajectory,
     )
     return save_gait(gait, tmp_path / "synthetic_walking.json")

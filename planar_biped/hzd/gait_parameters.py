@@ -30,10 +30,11 @@ DEGREE_KEYS = {"alpha": "degree", "alpha_flight": "flight_degree"}
 def check_parameters(gait: str, parameters: dict[str, Any]) -> None:
     """GaitFileError (one line naming the field) unless ``parameters`` can rebuild an orbit.
 
-    A collocation gait (``method`` "collocation") records only some orbit fields (its
-    fitted virtual constraints): those it records are checked.
+    Only a Bézier optimum (``method`` "bezier", the default) must hold every orbit field; a
+    gait made otherwise (a collocation's fitted virtual constraints, a test's synthetic
+    step: ``method`` names it) records only some, and those it records are checked.
     """
-    bezier = parameters.get("method", "bezier") != "collocation"
+    bezier = parameters.get("method", "bezier") == "bezier"
     for f in dataclasses.fields(ORBITS[gait]):
         if f.name not in parameters:
             if bezier:
