@@ -44,6 +44,7 @@ def _same(*names: str) -> dict[str, str]:
     return {n: n for n in names}
 
 
+CONVERGENCE_COMMAND = "planar-biped convergence --out convergence --speeds 1.0:2.4:0.1 --jobs 2"
 STUDIES = [
     Study(
         "sweep",
@@ -68,6 +69,13 @@ STUDIES = [
         ["planar-biped", "transition-vs-cp", "--out", "{out}", "--jobs", "2"],
         _same("transition_vs_cp.json", "transition_vs_cp.png"),
     ),
+    Study(
+        "convergence",
+        [*CONVERGENCE_COMMAND.replace("--out convergence", "--out {out}").split()],
+        _same(
+            "convergence.json", "claims.md", "convergence_transition.png", "convergence_curves.png"
+        ),
+    ),  # about an hour on two cores
     Study(
         "maneuver",
         [sys.executable, str(DOCS / "maneuver_figure.py"), "{out}"],
@@ -153,6 +161,14 @@ def _converged_sentence(doc: dict) -> str:
     return text + "."
 
 
+def convergence_block() -> str:
+    """The convergence study's tables (docs/convergence.json), one heading level down."""
+    from planar_biped.study.convergence_report import convergence_markdown
+
+    text = convergence_markdown(_json("convergence.json"), CONVERGENCE_COMMAND)
+    return re.sub(r"^(#+) ", r"#\1 ", text, flags=re.MULTILINE).rstrip("\n") + "\n"
+
+
 def cli_block() -> str:
     """Every subcommand's usage and one-line help, from the parser itself."""
     import argparse
@@ -219,6 +235,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "headline": headline_block,
     "modules": modules_block,
     "cli": cli_block,
+    "convergence": convergence_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
