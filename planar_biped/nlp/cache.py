@@ -215,7 +215,10 @@ class Build:
         self.started = time.monotonic()
 
     def done(self) -> bool:
-        return self.process is None or self.process.poll() is not None
+        finished = self.process is None or self.process.poll() is not None
+        if finished:
+            _release(self)
+        return finished
 
     def fraction(self) -> float:
         """The share of the build's C (by instructions) compiled so far."""
@@ -228,7 +231,7 @@ class Build:
         """After :meth:`done`: None, or the one line saying why the build failed."""
         if self.process is None:
             return None
-        _LIVE.discard(self)
+        _release(self)
         out = self.process.stdout.read().decode(errors="replace") if self.process.stdout else ""
         shutil.rmtree(self.folder, ignore_errors=True)
         try:
@@ -238,13 +241,13 @@ class Build:
 
     def detach(self) -> None:
         """Let the builder finish after this process ends (for later runs)."""
-        _LIVE.discard(self)
+        _release(self)
         with contextlib.suppress(OSError):
             (self.folder / "detached").touch()
 
     def stop(self) -> None:
         """End the builder (it ends its compilers) and remove the folder."""
-        _LIVE.discard(self)
+        _release(self)
         if self.process is not None and self.process.poll() is None:
             with contextlib.suppress(OSError):
                 os.killpg(self.process.pid, signal.SIGTERM)
@@ -300,3 +303,15 @@ def _guard() -> None:
         signal.signal(signal.SIGTERM, _terminate)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _interrupt)
+
+
+def _release(build: Build) -> None:
+    """``build`` no longer live; with the last one, the default handlers put back where
+    :func:`_guard` replaced them (a caller's own handlers set meanwhile are kept)."""
+    _LIVE.discard(build)
+    if _LIVE or threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) is _terminate:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if signal.getsignal(signal.SIGINT) is _interrupt:
+        signal.signal(signal.SIGINT, signal.default_int_handler)

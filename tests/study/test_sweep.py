@@ -178,6 +178,7 @@ def test_an_interrupt_swallowed_by_c_code_still_stops_the_sweep(tmp_path, monkey
 
     swallowing.__wrapped__ = continuation.run_task
     monkeypatch.setattr(continuation, "run_task", swallowing)
+    before = signal.getsignal(signal.SIGTERM)  # a background kernel build may guard it
     with pytest.raises(SweepInterrupted) as stop:
         run_sweep(tmp_path, speeds=[1.8, 1.9, 2.0], gaits=["walking"], figures=False,
                   progress=lambda _: None)  # fmt: skip
@@ -186,7 +187,7 @@ def test_an_interrupt_swallowed_by_c_code_still_stops_the_sweep(tmp_path, monkey
     kept = [p.speed for p in stop.value.result.points["walking"] if p.converged]
     assert kept == [1.8]  # the point it completed is kept
     assert [p.name for p in (tmp_path / "gaits").glob("walking_*.json")] == ["walking_1.800.json"]
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler put back
+    assert signal.getsignal(signal.SIGTERM) in (before, signal.SIG_DFL)  # the handler put back
 
 
 def _ctrl_c_default() -> None:
