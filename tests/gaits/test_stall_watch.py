@@ -79,12 +79,21 @@ def test_a_sigterm_during_a_solve_raises_its_handlers_exception(delay: float) ->
     def handler(signum, frame):
         raise Stop
 
+    fired = threading.Event()
+
+    def kill() -> None:  # the flag after the signal: seen only once the handler has run
+        os.kill(os.getpid(), signal.SIGTERM)
+        fired.set()
+
     previous = signal.signal(signal.SIGTERM, handler)
-    timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGTERM))
+    timer = threading.Timer(delay, kill)
     try:
         timer.start()
-        with pytest.raises(Stop):
-            problem.solve(2.0, c_P=DEFAULT_C_P)
+        with pytest.raises(Stop):  # solves again until the signal has come (a loaded machine
+            for _ in range(100):  # can finish a solve before the delay): a solve that
+                problem.solve(2.0, c_P=DEFAULT_C_P)  # swallowed it would end the loop here
+                if fired.is_set():
+                    break
     finally:
         timer.cancel()
         signal.signal(signal.SIGTERM, previous)
