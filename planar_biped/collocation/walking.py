@@ -42,7 +42,7 @@ from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 from planar_biped.nlp.compiled import load_kernels
 from planar_biped.nlp.kernel_form import split_terms
-from planar_biped.nlp.program import NLP
+from planar_biped.nlp.program import NLP, named_values
 
 TRANSCRIPTION = "hermite-simpson"
 STEP_TIME = (0.1, 1.5)  # [s] design range of the step time (human; Froude-scaled)
@@ -181,12 +181,7 @@ class WalkingCollocation:
 
     def output_values(self, x: np.ndarray, speed: float, c_P: float, mu: float) -> dict:
         """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
-        values = self.outputs(x, [speed, c_P, mu])
-        out = {}
-        for name, value in zip(self.outputs.name_out(), values, strict=True):
-            array = np.asarray(value)
-            out[name] = float(array.ravel()[0]) if array.size == 1 else array
-        return out
+        return named_values(self.outputs, x, [speed, c_P, mu])
 
     def discretization(self) -> dict:
         """What a gait file records of the transcription."""

@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import math
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -80,9 +81,10 @@ def problem_for(
 def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings):
     """Keyed on the URDF's content too: an edited URDF gets a new problem."""
     robot = spec.load()
-    common = {"degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance,
-              "max_torque_rate": settings.max_torque_rate,
-              "braking_cost": settings.braking_cost}  # fmt: skip
+    common: dict[str, Any] = {
+        "degree": settings.degree, "nodes": settings.nodes, "clearance": settings.clearance,
+        "max_torque_rate": settings.max_torque_rate, "braking_cost": settings.braking_cost,
+    }  # fmt: skip
     if gait == "walking":
         from planar_biped.gaits.walking import WalkingProblem
 
@@ -90,7 +92,9 @@ def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings
     if gait == "running":
         from planar_biped.gaits.running import RunningProblem
 
-        flight = {"min_flight": settings.min_flight, "flight_degree": settings.flight_degree}
+        flight: dict[str, Any] = {
+            "min_flight": settings.min_flight, "flight_degree": settings.flight_degree
+        }  # fmt: skip
         return RunningProblem(robot, **common, **flight)
     raise BadInput(f"gait must be one of {', '.join(GAITS)}, got {gait!r}")
 

@@ -34,7 +34,7 @@ from planar_biped.model.functions import RobotFunctions
 from planar_biped.model.robot import Robot
 from planar_biped.model.scales import Scales
 from planar_biped.nlp.compiled import load_kernels
-from planar_biped.nlp.program import NLP, Solution
+from planar_biped.nlp.program import NLP, Solution, named_values
 
 LIMIT_SLACK = 1e-9  # [rad], [effort]: a relaxed optimum within this of the URDF limits keeps them
 EFFORT_RETRIES = 3  # re-solves with the nodes' effort bound tightened by the dense overshoot
@@ -153,12 +153,7 @@ class GaitProblem:
         self, x: np.ndarray, speed: float, c_P: float = 0.0, mu: float = DEFAULT_MU
     ) -> dict[str, Any]:
         """The named outputs at a variable vector (scalars as float, the rest as arrays)."""
-        values = self.outputs(x, [speed, c_P, mu])
-        out = {}
-        for name, value in zip(self.outputs.name_out(), values, strict=True):
-            array = np.asarray(value)
-            out[name] = float(array.ravel()[0]) if array.size == 1 else array
-        return out
+        return named_values(self.outputs, x, [speed, c_P, mu])
 
     def solve(
         self,

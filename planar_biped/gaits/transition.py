@@ -10,7 +10,7 @@ converged, the dense checks passed and the samples meet both orbits.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,8 +93,10 @@ def optimize_transition(
     direction = check_pair(source, target)
     robot = robot or robot_of(source)
     degrees = bezier_degrees(source, target)
-    key = (str(robot.urdf_path), robot.urdf_sha256, tuple(robot.joint_names), direction, steps)
-    key = (*key, *degrees.values())
+    key: tuple[Any, ...] = (
+        str(robot.urdf_path), robot.urdf_sha256, tuple(robot.joint_names), direction, steps,
+        *degrees.values(),
+    )  # fmt: skip
 
     def problem_of(nodes: int) -> TransitionProblem:
         if (*key, nodes) not in _PROBLEMS:
@@ -103,7 +105,8 @@ def optimize_transition(
             )
         return _PROBLEMS[(*key, nodes)]
 
-    problem, physics = problem_of(NODES), {"c_P": source.c_P, "mu": source.mu}
+    problem = problem_of(NODES)
+    physics: dict[str, Any] = {"c_P": source.c_P, "mu": source.mu}
     # from the orbit guess (at 1.8 and 2 m/s, 1 and 2 steps, both directions: the sequences
     # of the coarse-then-fine path to 1e-8 in cot, in 0.3-2.4 instead of 0.3-3.9 s)
     solution, out = problem.solve(source, target, **physics)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -60,6 +61,16 @@ class _Block:
 def named_value(function: ca.Function, x, p, name: str):
     """One named output of ``function`` (x, p) -> outputs."""
     return function(x, p)[function.index_out(name)]
+
+
+def named_values(function: ca.Function, x: np.ndarray, p: list[float]) -> dict[str, Any]:
+    """Every named output of ``function`` (x, p) -> outputs at a point: scalars as float,
+    the rest as arrays."""
+    out = {}
+    for name, value in zip(function.name_out(), function(x, p), strict=True):
+        array = np.asarray(value)
+        out[name] = float(array.ravel()[0]) if array.size == 1 else array
+    return out
 
 
 class NLP:

@@ -229,7 +229,8 @@ class GaitSimulator:
         def fell(_t, x):
             return x[1] - self._fall_height
 
-        touchdown.direction = lift_off.direction = fell.direction = pulled.direction = -1
+        for event in (touchdown, lift_off, fell, pulled):  # solve_ivp's event protocol
+            event.direction = -1  # type: ignore[attr-defined]
         ending = lift_off if self.running else touchdown
         events = [ending, fell] + ([touchdown] if self.running else [])
         if unilateral and not self.running:

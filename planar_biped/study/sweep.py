@@ -262,7 +262,7 @@ class _Sweep:
             from planar_biped.study.maneuvers import write_maneuvers
 
             files = {(g, p.speed): p.gait_file for g, pts in self.points.items() for p in pts
-                     if p.converged}  # fmt: skip
+                     if p.converged and p.gait_file}  # fmt: skip
             write_maneuvers(self.out, self.done, transition_point, self.say, executor, draw, files)
         else:
             draw()
