@@ -161,7 +161,9 @@ def transition(args: argparse.Namespace) -> int:
     robot = robot_of(source, relative_to=Path(args.source).parent)
     print(
         f"optimizing the {direction} transition ({source.gait} {source.speed} m/s -> "
-        f"{target.gait} {target.speed} m/s, {args.steps or 'one or two'} step(s)) ...",
+        f"{target.gait} {target.speed} m/s, "
+        + (f"{args.steps} step(s)" if args.steps else "one step; two if one is infeasible")
+        + ") ...",
         file=sys.stderr,
     )
     command = shlex.join(["planar-biped", *sys.argv[1:]])
@@ -177,7 +179,11 @@ def transition(args: argparse.Namespace) -> int:
         raise
     print(sequence.summary())
     solver = sequence.solver
-    print(f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations")
+    steps = len(sequence.steps)
+    print(
+        f"converged: IPOPT {solver['status']} in {solver['iterations']} iterations "
+        f"({steps} transition step{'s' if steps != 1 else ''})"
+    )
     save_sequence(sequence, args.out)
     print(f"wrote {args.out}")
     return 0
