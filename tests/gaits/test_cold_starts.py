@@ -15,6 +15,10 @@ from planar_biped.defaults import DEFAULT_C_P
 from planar_biped.gaits.optimize import problem_for
 
 SPEEDS = np.round(np.arange(1.5, 2.51, 0.1), 2)  # [m/s] for the human, Froude-scaled for others
+# a solve that wanders runs out IPOPT's 1000 iterations; the slowest that converge take 266
+# (the human at 2.5 m/s, since the session of 2026-12-22 and at its start alike): the bound
+# tells the two apart with room for another CPU's rounding
+MAX_ITERATIONS = 400
 
 
 @pytest.mark.slow
@@ -24,6 +28,6 @@ def test_running_converges_from_the_default_guess_at_every_sweep_speed(robot: st
     failed = []
     for v in SPEEDS:
         solution, _ = problem.solve(float(v) * problem.units.speed, c_P=DEFAULT_C_P)
-        if not (solution.converged and solution.iterations <= 250):
+        if not (solution.converged and solution.iterations <= MAX_ITERATIONS):
             failed.append((float(v), solution.status, solution.iterations))
     assert failed == []
