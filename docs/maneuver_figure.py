@@ -34,10 +34,14 @@ def main(out: Path) -> None:
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
         raise SystemExit("docs/replay_walking.png needs chromium (apt-get install chromium)")
-    _run(chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-         f"--user-data-dir={out / 'profile'}", "--virtual-time-budget=3000",
-         f"--screenshot={out / 'replay_walking.png'}", "--window-size=800,600",
-         html.resolve().as_uri() + "#t=0.15")  # fmt: skip
+    png = out / "replay_walking.png"
+    command = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+               f"--user-data-dir={out / 'profile'}", "--virtual-time-budget=3000",
+               f"--screenshot={png}", "--window-size=800,600", html.resolve().as_uri() + "#t=0.15"]  # fmt: skip
+    print("$", " ".join(command), flush=True)
+    subprocess.run(command, capture_output=True)  # its exit status varies; the file tells
+    if not png.is_file():
+        raise SystemExit("chromium wrote no screenshot of the replay")
 
 
 if __name__ == "__main__":
