@@ -35,9 +35,10 @@ def main(out: Path) -> None:
     if chromium is None:
         raise SystemExit("docs/replay_walking.png needs chromium (apt-get install chromium)")
     png = out / "replay_walking.png"
+    url = html.resolve().as_uri() + "#t=0.15"
     command = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
                f"--user-data-dir={out / 'profile'}", "--virtual-time-budget=3000",
-               f"--screenshot={png}", "--window-size=800,600", html.resolve().as_uri() + "#t=0.15"]  # fmt: skip
+               f"--screenshot={png}", "--window-size=800,600", url]  # fmt: skip
     print("$", " ".join(command), flush=True)
     subprocess.run(command, capture_output=True)  # its exit status varies; the file tells
     if not png.is_file():
