@@ -126,6 +126,20 @@ def recorded(gait_path, robot):
     return replay(load_gait(gait_path), robot=robot)
 
 
+def test_drawing_the_frames_reports_progress(gait_path, robot, monkeypatch):
+    """A long replay says how far it is while it draws its frames (a 200-step page took 43 s
+    on a loaded machine with no output): ``[k/n] frames drawn`` lines, k rising to below n."""
+    from planar_biped.viz import meshcat_viewer
+
+    monkeypatch.setattr(meshcat_viewer, "PROGRESS_EVERY", 0.0)
+    lines: list[str] = []
+    page = meshcat_viewer.replay(load_gait(gait_path), robot=robot, steps=2, progress=lines.append)
+    counts = [tuple(map(int, re.match(r"\[(\d+)/(\d+)\] frames drawn", s).groups())) for s in lines]
+    n = len(page.frames.t)
+    assert counts and all(total == n for _, total in counts)
+    assert [k for k, _ in counts] == sorted({k for k, _ in counts}) and counts[-1][0] < n
+
+
 def test_synthetic_gait_is_a_step_of_the_stated_length(gait_path, robot):
     """The fixture: stance foot at the origin all step; swing foot lands step_length ahead."""
     gait = load_gait(gait_path)

@@ -239,7 +239,11 @@ def replay(args: argparse.Namespace) -> int:
 
     grf = not args.no_grf
     if args.html is not None:
-        path = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, html=args.html)
+        bar = Progress("replay")
+        path = viz.replay(
+            gait, steps=args.steps, robot=robot, grf=grf, html=args.html, progress=bar.line
+        )
+        bar.close()
         print(f"wrote {path} (open it in a web browser)")
         return 0
     vis = viz.replay(gait, steps=args.steps, robot=robot, grf=grf, live=True, host=args.host)

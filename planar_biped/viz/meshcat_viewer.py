@@ -20,7 +20,9 @@ from __future__ import annotations
 import os
 import re
 import sys
+import time
 import webbrowser
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
 
 ROOT = "planar_biped"  # every object this module draws lives under /meshcat/planar_biped
 GRF_SCALE = 1e-3  # default arrow length per newton [m/N]: 1 mm per N
+PROGRESS_EVERY = 1.0  # [s] between progress lines while frames are drawn
 _TINY = 1e-6  # scale of a hidden object (zero scale makes three.js matrices singular)
 
 GROUND_COLOR = 0xC8BC96  # sand
@@ -150,8 +153,10 @@ def _build_scene(
     grf: bool,
     grf_scale: float,
     follow: bool,
+    progress: Callable[[str], None] | None = None,
 ) -> None:
-    """Draw the robot, ground, stance marker, force arrow and camera, and the animation.
+    """Draw the robot, ground, stance marker, force arrow and camera, and the animation
+    (``progress``: a ``[k/n] frames drawn`` line about once a second).
 
     meshcat 0.3.2's orbit controls always look at the viewer's origin (and pin 4.1's camera
     helpers need a newer meshcat), so the camera stays put, looking from -y at the origin, and
@@ -200,7 +205,11 @@ def _build_scene(
     marker_y = _marker_y(robot)
     anim = meshcat.animation.Animation(default_framerate=fps)
     real = viz.viewer
+    said = time.monotonic()
     for i in range(len(frames.t)):
+        if progress is not None and time.monotonic() - said >= PROGRESS_EVERY:
+            progress(f"[{i}/{len(frames.t)}] frames drawn")
+            said = time.monotonic()
         with anim.at_frame(real, i) as frame:
             viz.viewer = frame
             viz.display(frames.q[i])
@@ -316,6 +325,7 @@ def replay(
     grf_scale: float = GRF_SCALE,
     follow: bool = True,
     host: str = LOOPBACK,
+    progress: Callable[[str], None] | None = None,
 ) -> Any:
     """Replay ``steps`` steps of a gait in meshcat, seen from the robot's right side.
 
@@ -337,6 +347,7 @@ def replay(
     ``fps`` [1/s] is the frame rate, the animation plays ``slowdown`` times slower than real
     time, and with ``follow`` the camera moves along x at the gait's mean speed.
     ``open_browser`` opens the HTML file or the live viewer's URL in a web browser.
+    ``progress`` gets a line about once a second while the frames are drawn.
 
     The HTML page loops the animation; ``page.html#t=1.5`` opens it paused at 1.5 s.
     """
@@ -350,7 +361,8 @@ def replay(
     if not np.isfinite(grf_scale) or grf_scale <= 0.0:
         raise BadInput(f"grf_scale must be a positive number [m/N], got {grf_scale!r}")
     frames = steps_of(gait, steps, fps=fps, slowdown=slowdown, robot=robot)
-    options = {"fps": fps, "grf": grf, "grf_scale": grf_scale, "follow": follow}
+    options = {"fps": fps, "grf": grf, "grf_scale": grf_scale, "follow": follow,
+               "progress": progress}  # fmt: skip
 
     if html is None and (live or viewer is not None):
         vis = viewer if viewer is not None else live_viewer(host)
