@@ -69,9 +69,19 @@ def check_parameters(gait: str, parameters: dict[str, Any]) -> None:
 def _finite(where: str, value: Any) -> float:
     """``value`` if it is a finite number (not a bool, a list or a string), else GaitFileError."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        text = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
-        raise GaitFileError(f"{where} must be a finite number, got {text}")
+        raise GaitFileError(f"{where} must be a finite number, got {_short(value)}")
     return float(value)
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to 40 characters (a file's value in a one-line message)."""
+    if isinstance(value, int) and abs(value) >= 10**30:
+        return "a huge integer"
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's 4300 digits inside a list or a dict
+        return f"a {type(value).__name__} too large to show"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _check_points(name: str, raw: Any, degree: Any) -> None:
@@ -91,8 +101,14 @@ def _check_points(name: str, raw: Any, degree: Any) -> None:
                 raise GaitFileError(
                     f"parameters.{name}[{k}][{j}] is {angle:g} rad, beyond ±2π (a joint angle)"
                 )
-    if degree is not None and degree != columns - 1:
+    if degree is None:
+        return
+    if isinstance(degree, bool) or not isinstance(degree, int):
+        raise GaitFileError(
+            f"parameters.{DEGREE_KEYS[name]} must be an integer, got {_short(degree)}"
+        )
+    if degree != columns - 1:
         raise GaitFileError(
             f"parameters.{name} holds {columns} points per joint, not the "
-            f"{DEGREE_KEYS[name]} {degree!r} + 1 the file records"
+            f"{DEGREE_KEYS[name]} {_short(degree)} + 1 the file records"
         )
