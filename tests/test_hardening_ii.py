@@ -270,8 +270,11 @@ def _sweep_with_workers(out: Path) -> tuple[subprocess.Popen, set[int]]:
     even on a fast machine (a fixed 2 s wait once left a 17-speed sweep nearly done)."""
     cmd = [sys.executable, "-m", "planar_biped.cli", "sweep", "--speeds", "1.0:2.6:0.05",
            "--gaits", "walking", "--jobs", "2", "--out", str(out)]  # fmt: skip
+    # the kernels built before the solves (not beside them in the background): the signal
+    # lands in the workers' solves, the case this measures, not in another test's build
+    env = {**_env(), "PLANAR_BIPED_COMPILE": "wait"}
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(), text=True
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, text=True
     )
     deadline = time.time() + 300
     kids: set[int] = set()
