@@ -212,22 +212,30 @@ def _build_scene(
             said = time.monotonic()
         with anim.at_frame(real, i) as frame:
             viz.viewer = frame
-            viz.display(frames.q[i])
-            foot = frames.stance_foot[i]
-            shown = bool(np.all(np.isfinite(foot)))
-            foot_xyz = np.array([foot[0], marker_y, foot[1]]) if shown else np.zeros(3)
-            frame[f"{ROOT}/stance_foot"].set_transform(_pose(foot_xyz))
-            frame[f"{ROOT}/stance_foot"].set_property(
-                "scale", "vector3", [1.0, 1.0, 1.0] if shown else [_TINY] * 3
-            )
-            if grf:
-                _arrow_frame(frame, foot_xyz, frames.grf[i] if shown else np.zeros(2), grf_scale)
+            _draw_frame(frame, viz, frames, i, marker_y, grf_scale if grf else None)
             frame[ROOT].set_transform(_pose(-targets[i]))
     viz.viewer = real
     # the first frame also as the static scene (shown before the animation starts)
     viz.display(frames.q[0])
     vis[ROOT].set_transform(_pose(-targets[0]))
     real.set_animation(anim, play=True, repetitions=1000)
+
+
+def _draw_frame(
+    frame: Any, viz: Any, frames: Frames, i: int, marker_y: float, grf_scale: float | None
+) -> None:
+    """Frame ``i`` of the animation: the robot, the stance-foot marker (hidden in flight) and,
+    with a ``grf_scale`` [m/N], the force arrow."""
+    viz.display(frames.q[i])
+    foot = frames.stance_foot[i]
+    shown = bool(np.all(np.isfinite(foot)))
+    foot_xyz = np.array([foot[0], marker_y, foot[1]]) if shown else np.zeros(3)
+    frame[f"{ROOT}/stance_foot"].set_transform(_pose(foot_xyz))
+    frame[f"{ROOT}/stance_foot"].set_property(
+        "scale", "vector3", [1.0, 1.0, 1.0] if shown else [_TINY] * 3
+    )
+    if grf_scale is not None:
+        _arrow_frame(frame, foot_xyz, frames.grf[i] if shown else np.zeros(2), grf_scale)
 
 
 def _arrow_frame(frame: Any, foot_xyz: np.ndarray, force_xz: np.ndarray, scale: float) -> None:
