@@ -163,9 +163,9 @@ def starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False)
     )
 
 
-def method_options(p: argparse.ArgumentParser) -> None:
-    """--method, --intervals and --free-phase: the paper's Bézier NLP or the direct
-    collocation of the same hybrid model (:mod:`planar_biped.collocation`)."""
+def method_options(p: argparse.ArgumentParser, free_phase: bool = True) -> None:
+    """--method, --intervals and (with ``free_phase``) --free-phase: the paper's Bézier NLP
+    or the direct collocation of the same hybrid model (:mod:`planar_biped.collocation`)."""
     p.add_argument(
         "--method",
         choices=["bezier", "collocation"],
@@ -181,6 +181,8 @@ def method_options(p: argparse.ArgumentParser) -> None:
         help="collocation: intervals of the first, uniform mesh (default 40; refined where "
         "the local error is largest, then checked at twice as many)",
     )
+    if not free_phase:
+        return
     p.add_argument(
         "--free-phase",
         action="store_true",

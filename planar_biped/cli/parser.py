@@ -134,6 +134,7 @@ def _study_commands(add: Callable[..., argparse.ArgumentParser]) -> None:
     )
     options.starts_option(p, SWEEP_STARTS, sweep=True)
     options.settings_options(p)
+    options.method_options(p, free_phase=False)
     p.set_defaults(run=study_commands.sweep)
 
     p = add("calibrate", help="the c_P at which walking at 2 m/s matches Table 1")

@@ -36,24 +36,20 @@ def sweep(args: argparse.Namespace) -> int:
     gaits = list(dict.fromkeys(parse_gaits(args.gaits)))  # walking,walking: once
     check_inputs(speeds[0], DEFAULT_C_P if args.cp is None else args.cp, args.mu)
     settings = problem_settings(args)
+    _check_sweep_method(args)
     spec = robot_spec(args)
     c_P = c_P_of(args, spec)
     bar = Progress("sweep")
+    common = dict(speeds=speeds, gaits=gaits, robot=spec, c_P=c_P, mu=args.mu, jobs=args.jobs,
+                  scheduler=args.scheduler, settings=settings, progress=bar.line)  # fmt: skip
     try:
-        result = run_sweep(
-            args.out,
-            speeds=speeds,
-            gaits=gaits,
-            robot=spec,
-            c_P=c_P,
-            mu=args.mu,
-            jobs=args.jobs,
-            scheduler=args.scheduler,
-            cold_starts=args.cold_starts,
-            starts=args.starts,
-            settings=settings,
-            progress=bar.line,
-        )
+        if args.method == "collocation":
+            from planar_biped.study.collocation_sweep import run_collocation_sweep
+
+            result = run_collocation_sweep(args.out, intervals=args.intervals, **common)
+        else:
+            result = run_sweep(args.out, cold_starts=args.cold_starts, starts=args.starts,
+                               **common)  # fmt: skip
     except SweepInterrupted as stop:
         bar.close()
         done = sum(p.converged for pts in stop.result.points.values() for p in pts)
@@ -68,6 +64,25 @@ def sweep(args: argparse.Namespace) -> int:
     transitions = " and transitions/" if (Path(args.out) / "transitions").is_dir() else ""
     print(f"wrote {args.out}/sweep.json, sweep.csv, table1.md, gaits/{transitions} and the figures")
     return 0
+
+
+def _check_sweep_method(args: argparse.Namespace) -> None:
+    """BadInput for a sweep option that has no meaning for ``--method``."""
+    from planar_biped.defaults import SWEEP_STARTS
+
+    if args.method == "bezier":
+        if args.intervals is not None:
+            raise BadInput("--intervals has no meaning for --method bezier (use --method "
+                           "collocation)")  # fmt: skip
+        return
+    given = [name for name, on in (("--cold-starts", args.cold_starts),
+                                   ("--starts", args.starts != SWEEP_STARTS),
+                                   ("--max-eigenvalue",
+                                    getattr(args, "max_eigenvalue", None) is not None))
+             if on]  # fmt: skip
+    if given:
+        raise BadInput(f"{given[0]} has no meaning for --method collocation (each point starts "
+                       "from the Bézier optimum at its speed)")  # fmt: skip
 
 
 def calibrate(args: argparse.Namespace) -> int:

@@ -164,3 +164,26 @@ def check_folder(out: Path, robot: Robot, c_P: float, mu: float, settings: Probl
                 f"{out} holds a sweep of another {', '.join(differs)} ({path.name}): give each "
                 "setting its own folder (--out)"
             )
+
+
+def check_method(out: Path, method: str, intervals: int | None = None) -> None:
+    """BadInput when ``out`` holds a sweep of the other method (``sweep.json`` or a gait
+    file says so), or a collocation sweep whose first mesh had other ``intervals``."""
+    for path in [out / "sweep.json", *sorted((out / "gaits").glob("*.json"))]:
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            recorded = doc.get("settings") or doc.get("parameters") or {}
+            theirs = recorded.get("method", "bezier")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if theirs != method:
+            raise BadInput(
+                f"{out} holds a sweep of --method {theirs} ({path.name}), not {method}: give "
+                "each method its own folder (--out)"
+            )
+        n = recorded.get("intervals") if path.name == "sweep.json" else None
+        if intervals is not None and n is not None and n != intervals:
+            raise BadInput(
+                f"{out} holds a collocation sweep of --intervals {n}, not {intervals}: give "
+                "each setting its own folder (--out)"
+            )

@@ -144,10 +144,20 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 def write_summary(
-    out: Path, points, spec: RobotSpec, model: Robot, c_P, mu, speeds, settings: ProblemSettings
+    out: Path,
+    points,
+    spec: RobotSpec,
+    model: Robot,
+    c_P,
+    mu,
+    speeds,
+    settings: ProblemSettings,
+    recorded: dict | None = None,
 ) -> None:
     """sweep.json (``planar_biped.sweep`` v1, with its NLP settings and provenance) and
-    sweep.csv (units in the header), atomically."""
+    sweep.csv (units in the header), atomically; ``recorded``: the settings as sweep.json
+    records them, when they are more than ``settings`` (a collocation sweep's method and
+    mesh)."""
     point, reason = transition(points)
     doc = {
         "format": FORMAT,
@@ -160,7 +170,7 @@ def write_summary(
         },
         "c_P": c_P,
         "mu": mu,
-        "settings": dataclasses.asdict(settings),
+        "settings": recorded or dataclasses.asdict(settings),
         "speeds": speeds,
         "gaits": {g: [p.to_dict() for p in pts] for g, pts in points.items()},
         "transition": point,

@@ -46,6 +46,7 @@ from planar_biped.study.executor import Executor, Interrupts, Task
 from planar_biped.study.folder import (
     LOCK_FILE,
     check_folder,
+    check_method,
     file_names,
     locked,
     unconverged_name,
@@ -154,6 +155,7 @@ def run_sweep(
     except OSError as exc:
         raise BadInput(f"cannot create the output folder {out}: {exc}") from None
     with locked(out):
+        check_method(out, "bezier")
         check_folder(out, model, c_P, mu, settings)
         template = Task(gaits[0], speeds[0], spec, c_P, mu, None, cold_starts, starts, settings)
         sweep = _Sweep(out, model, template, speeds, gaits, progress)

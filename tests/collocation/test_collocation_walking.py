@@ -9,6 +9,7 @@ mesh rule (cot at N and 2 N) must hold. Slow: the default solve takes about a mi
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -116,3 +117,32 @@ def test_the_closed_loop_on_the_fitted_constraints_reproduces_the_file(optimum):
     path, gait = optimum
     assert gait.parameters["fit_error"] < 0.1  # [rad]
     assert main(["simulate", str(path), "--steps", "4", "--no-eigenvalues"]) == 0
+
+
+def test_a_collocation_sweep_reuses_the_optimum_and_recomputes_an_edited_file(optimum, tmp_path):
+    """A sweep over a folder holding the converged 2 m/s walk reuses it (no solve), writes
+    the sweep's files with its method; the same file with an edited cot is not reused."""
+    from planar_biped.model.robot import RobotSpec
+    from planar_biped.study.collocation_sweep import (
+        CollocationTask,
+        _reusable,
+        run_collocation_sweep,
+    )
+
+    path, gait = optimum
+    out = tmp_path / "sweep"
+    (out / "gaits").mkdir(parents=True)
+    (out / "gaits" / "walking_2.000.json").write_bytes(path.read_bytes())
+    result = run_collocation_sweep(out, speeds=[SPEED], gaits=["walking"], figures=False)
+    assert (result.computed, result.reused) == (0, 1)
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["settings"]["method"] == "collocation" and doc["settings"]["intervals"] == 40
+    assert doc["gaits"]["walking"][0]["metrics"]["cot"] == gait.metrics["cot"]
+    assert "walking | planar_biped | 0.11" in (out / "table1.md").read_text()
+    edited = json.loads(path.read_text())
+    edited["metrics"]["cot"] *= 0.9
+    (out / "gaits" / "walking_2.000.json").write_text(json.dumps(edited))
+    spec = RobotSpec.of("human_five_link")
+    task = CollocationTask("walking", SPEED, spec, gait.c_P, gait.mu)
+    again, why = _reusable(out / "gaits" / "walking_2.000.json", task, spec.load())
+    assert again is None and "cot" in why

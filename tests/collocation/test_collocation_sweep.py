@@ -1,0 +1,82 @@
+"""``planar-biped sweep --method collocation``: its options, its folder and its reuse rules.
+
+A collocation sweep's folder is a sweep folder of its own method: a Bézier sweep is refused
+there and a collocation sweep in a Bézier folder (one line, exit 2), as is another first mesh.
+The solves themselves are the collocation's (tests/collocation/test_collocation_walking.py
+runs a sweep over its 2 m/s optimum); here, what decides which files are reused.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planar_biped.cli import main
+from planar_biped.study.collocation_sweep import CollocationTask, run_collocation_task
+
+BAD = {
+    "cold starts": (["--method", "collocation", "--cold-starts"], "--cold-starts"),
+    "starts": (["--method", "collocation", "--starts", "3"], "--starts"),
+    "intervals for bezier": (["--intervals", "30"], "--intervals"),
+    "unknown method": (["--method", "shooting"], "--method"),
+    "too few intervals": (["--method", "collocation", "--intervals", "2"], "--intervals"),
+    "free phase": (["--method", "collocation", "--free-phase"], "--free-phase"),
+}
+
+
+def _one_error_line(capsys, named: str) -> None:
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("planar-biped: error: "), lines
+    assert named in lines[0]
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_an_option_without_meaning_exits_2_in_one_line(tmp_path, capsys, case):
+    arguments, named = BAD[case]
+    out = tmp_path / "sweep"
+    assert main(["sweep", *arguments, "--speeds", "2.0", "--out", str(out)]) == 2
+    _one_error_line(capsys, "unrecognized" if case == "free phase" else named)
+    assert not out.exists()
+
+
+def _folder(tmp_path, settings: dict):
+    """A folder whose sweep.json records ``settings`` (nothing else matters to the check)."""
+    out = tmp_path / "sweep"
+    (out / "gaits").mkdir(parents=True)
+    (out / "sweep.json").write_text(json.dumps({"settings": settings}))
+    return out
+
+
+def test_a_bezier_sweep_is_refused_in_a_collocation_folder(tmp_path, capsys):
+    out = _folder(tmp_path, {"method": "collocation", "intervals": 40})
+    assert main(["sweep", "--speeds", "2.0", "--out", str(out)]) == 2
+    _one_error_line(capsys, "--method collocation")
+
+
+def test_a_collocation_sweep_is_refused_in_a_bezier_folder(tmp_path, capsys):
+    out = _folder(tmp_path, {"degree": 6})
+    assert main(["sweep", "--method", "collocation", "--speeds", "2.0", "--out", str(out)]) == 2
+    _one_error_line(capsys, "--method bezier")
+
+
+def test_a_collocation_sweep_of_another_first_mesh_is_refused(tmp_path, capsys):
+    out = _folder(tmp_path, {"method": "collocation", "intervals": 40})
+    arguments = ["--method", "collocation", "--intervals", "30", "--speeds", "2.0"]
+    assert main(["sweep", *arguments, "--out", str(out)]) == 2
+    _one_error_line(capsys, "--intervals 40")
+
+
+def test_a_point_that_fails_is_reported_at_its_point(monkeypatch):
+    """A failure is the point's result (converged False, its reason), never raised."""
+    from planar_biped.collocation import optimize as collocation
+    from planar_biped.errors import OptimizationFailed
+
+    def fail(*args, **kwargs):
+        raise OptimizationFailed("no converged walking collocation at 2.0 m/s: test", best=None)
+
+    monkeypatch.setattr(collocation, "optimize_collocation", fail)
+    task = CollocationTask("walking", 2.0, "human_five_link", 2.081e-3, 0.8)
+    result = run_collocation_task(task)
+    assert result["converged"] is False and result["gait"] is None
+    assert "no converged walking collocation" in result["reason"]
