@@ -176,7 +176,8 @@ def run_convergence(
     if collocation:
         from planar_biped.study.convergence_limit import collocation_limit
 
-        doc["collocation"] = collocation_limit(out / "collocation", robot, c_P, say)
+        doc["collocation"] = collocation_limit(out / "collocation", robot, c_P, say,
+                                               jobs=jobs, scheduler=scheduler)  # fmt: skip
         write_convergence(out, doc)
         doc["collocation_variants"] = {}
         for family, change in (("torque rate", {"max_torque_rate": ACTUATOR_RATE}),
@@ -184,7 +185,7 @@ def run_convergence(
             variant = dataclasses.replace(DEFAULT_SETTINGS, **change)
             where = out / f"collocation_{family.replace(' ', '_')}"
             doc["collocation_variants"][family] = collocation_limit(
-                where, robot, c_P, say, variant, crossing=False
+                where, robot, c_P, say, variant, crossing=False, jobs=jobs, scheduler=scheduler
             )
             write_convergence(out, doc)
     return doc

@@ -2,10 +2,11 @@
 
 A direct collocation with free torques (:func:`planar_biped.collocation.optimize.
 optimize_collocation`) contains every Bézier degree, so its optimum bounds them all from below.
-Each (gait, speed) is solved once into ``DIR/<gait>_<speed>.json`` (a converged gait file,
-reused when the study is run again); a point that does not solve is recorded with its one-line
-reason, never as a limit. Walking and running at 2 m/s first; the transition only when both
-gaits solve at :data:`LIMIT_SPEEDS`.
+The limit is a collocation sweep (:func:`~planar_biped.study.collocation_sweep.
+run_collocation_sweep`) into ``DIR/collocation/``: its converged gait files are reused when the
+study is run again, a point that does not solve is recorded with its one-line reason, never as
+a limit. With ``crossing`` it runs at :data:`LIMIT_SPEEDS` (the parametrization-free
+transition), else at 2 m/s only (the variants' cot).
 """
 
 from __future__ import annotations
@@ -14,36 +15,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from planar_biped.defaults import DEFAULT_SETTINGS, ProblemSettings
-from planar_biped.errors import PlanarBipedError
-from planar_biped.gait import load_gait, save_gait
+from planar_biped.gait import load_gait
 from planar_biped.paper import PAPER_SPEED
 from planar_biped.study.braking import braking_of
-from planar_biped.study.results import Point, transition
+from planar_biped.study.collocation_sweep import run_collocation_sweep
 
-LIMIT_SPEEDS = (1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4)  # [m/s] for the collocation's crossing
-
-
-def _solve(folder: Path, gait: str, speed: float, robot: str, c_P: float,
-           settings: ProblemSettings) -> tuple:  # fmt: skip
-    """(gait or None, reason) of one collocation point, from its file when already solved."""
-    path = folder / f"{gait}_{speed:.3f}.json"
-    if path.is_file():
-        try:
-            return load_gait(path), ""
-        except PlanarBipedError:
-            pass
-    try:
-        from planar_biped.collocation.optimize import optimize_collocation
-    except ImportError as exc:
-        return None, f"collocation unavailable ({exc})"
-    try:
-        found = optimize_collocation(robot, gait, speed, c_P=c_P, settings=settings)
-    except (PlanarBipedError, NotImplementedError, ValueError) as exc:
-        return None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    if not found.converged:
-        return None, "not converged"
-    save_gait(found, path)
-    return found, ""
+# [m/s] of the collocation's crossing: it lies below degree 12's 1.23 m/s
+LIMIT_SPEEDS = (1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4)
 
 
 def collocation_limit(
@@ -53,39 +31,43 @@ def collocation_limit(
     say: Callable[[str], None],
     settings: ProblemSettings = DEFAULT_SETTINGS,
     crossing: bool = True,
+    jobs: int = 1,
+    scheduler: str | None = None,
 ) -> dict:
-    """{at_2: {gait: {cot, ... braking}}, reasons, transition, transition_reason} of the
-    collocation at ``settings`` (its torque rate bound and braking cost); with ``crossing``
-    the transition too, when both gaits solve at 2 m/s."""
-    folder.mkdir(parents=True, exist_ok=True)
+    """{at_2: {gait: {cot, u_max, braking ...}}, reasons, transition, transition_reason,
+    curves} of the collocation at ``settings`` (its torque rate bound and braking cost), on
+    ``jobs`` workers or a Dask ``scheduler``; the transition only with ``crossing``."""
+    speeds = list(LIMIT_SPEEDS) if crossing else [PAPER_SPEED]
+    result = run_collocation_sweep(folder, speeds=speeds, gaits=["walking", "running"],
+                                   robot=robot, c_P=c_P, jobs=jobs, scheduler=scheduler,
+                                   settings=settings, figures=crossing,
+                                   progress=say)  # fmt: skip
     doc: dict = {"at_2": {}, "reasons": {}, "transition": None, "transition_reason": ""}
-    points: dict[str, list[Point]] = {"walking": [], "running": []}
-    for gait in points:
-        say(f"collocation limit: {gait} at {PAPER_SPEED} m/s")
-        found, why = _solve(folder, gait, PAPER_SPEED, robot, c_P, settings)
-        if found is None:
-            doc["reasons"][gait] = why
+    for gait, points in result.points.items():
+        at_2 = next(p for p in points if p.speed == PAPER_SPEED)
+        if not at_2.converged:
+            doc["reasons"][gait] = at_2.reason
             continue
+        found = load_gait(folder / str(at_2.gait_file))
         doc["at_2"][gait] = {"cot": found.metrics["cot"], "u_max": found.metrics["u_max"],
+                             "mesh_change": found.parameters.get("mesh_change"),
                              **braking_of(found)}  # fmt: skip
-    if len(doc["at_2"]) < 2 or not crossing:
-        doc["transition_reason"] = (
-            "collocation did not solve both gaits at 2 m/s" if crossing else "not computed"
-        )
+    if not crossing:
+        doc["transition_reason"] = "not computed"
         return doc
-    for gait, pts in points.items():
-        for v in LIMIT_SPEEDS:
-            say(f"collocation limit: {gait} at {v} m/s")
-            found, why = _solve(folder, gait, v, robot, c_P, settings)
-            point = Point(gait, v, converged=found is not None, reason=why)
-            if found is not None:
-                point.metrics = dict(found.metrics)
-            pts.append(point)
-    doc["transition"], doc["transition_reason"] = transition(points)
-    doc["curves"] = {
-        g: [[p.speed, p.metrics["cot"]] for p in pts if p.converged] for g, pts in points.items()
+    doc["transition"], doc["transition_reason"] = result.transition, result.transition_reason
+    doc["curves"] = {g: [[p.speed, p.metrics["cot"]] for p in pts if p.converged]
+                     for g, pts in result.points.items()}  # fmt: skip
+    doc["mesh_changes"] = {
+        g: [[p.speed, _mesh_change(folder, p)] for p in pts if p.converged]
+        for g, pts in result.points.items()
     }
     return doc
+
+
+def _mesh_change(folder: Path, point) -> float | None:
+    """|cot(2 N) - cot(N)| / cot(N) of a converged point's gait file (the mesh rule)."""
+    return load_gait(folder / str(point.gait_file)).parameters.get("mesh_change")
 
 
 __all__ = ["LIMIT_SPEEDS", "collocation_limit"]
