@@ -65,7 +65,11 @@ class ProblemSettings:
     actuator's slew rate; None: unbounded, the paper's problem; jumps at the impacts and at
     lift-off are events, not bounded). ``braking_cost`` k >= 0: the cost integrand is
     max(P, 0) + k max(-P, 0), P = c_P u^2 + u qdot per joint (eq. 6 is k = 0; k = 1 charges
-    |P|, braking as dear as driving). The fields keep their order (positional callers).
+    |P|, braking as dear as driving). ``max_eigenvalue`` Lambda in (0, 1): walking's
+    delta^2 <= Lambda, delta^2 being the eigenvalue of the restricted (zero-dynamics)
+    Poincaré map (Westervelt et al. 2007, Thm. 5.5), a bound on how slowly the orbit
+    recovers from a perturbation of its speed (None: unbounded, the paper's problem; walking
+    only). The fields keep their order (positional callers).
     """
 
     degree: int = DEFAULT_DEGREE
@@ -75,6 +79,7 @@ class ProblemSettings:
     flight_degree: int = FLIGHT_DEGREE
     max_torque_rate: float | None = None
     braking_cost: float = 0.0
+    max_eigenvalue: float | None = None
 
 
 DEFAULT_SETTINGS = ProblemSettings()

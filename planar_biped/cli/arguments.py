@@ -28,9 +28,9 @@ def robot_spec(args: argparse.Namespace) -> RobotSpec:
 
 
 def problem_settings(args: argparse.Namespace) -> ProblemSettings:
-    """--clearance, --min-flight, --max-torque-rate and --braking-cost checked (BadInput
-    naming the option); --degree, --flight-degree and --nodes are bounded by their argparse
-    types (:func:`planar_biped.cli.options.bounded`)."""
+    """--clearance, --min-flight, --max-torque-rate, --braking-cost and --max-eigenvalue
+    checked (BadInput naming the option); --degree, --flight-degree and --nodes are bounded
+    by their argparse types (:func:`planar_biped.cli.options.bounded`)."""
     if not (math.isfinite(args.clearance) and args.clearance >= 0):
         raise BadInput(f"--clearance must be a non-negative length [m], got {args.clearance}")
     if not (math.isfinite(args.min_flight) and args.min_flight > 0):
@@ -40,9 +40,31 @@ def problem_settings(args: argparse.Namespace) -> ProblemSettings:
         raise BadInput(f"--max-torque-rate must be a positive rate [N m/s], got {rate}")
     if not (math.isfinite(k) and k >= 0):
         raise BadInput(f"--braking-cost must be a non-negative number, got {k}")
+    bound = _max_eigenvalue(args)
     return ProblemSettings(
-        args.degree, args.nodes, args.clearance, args.min_flight, args.flight_degree, rate, k
-    )
+        args.degree, args.nodes, args.clearance, args.min_flight, args.flight_degree, rate, k,
+        bound,
+    )  # fmt: skip
+
+
+def _max_eigenvalue(args: argparse.Namespace) -> float | None:
+    """--max-eigenvalue: in (0, 1), and only for walking (``optimize running`` or a sweep
+    whose --gaits name running: BadInput with the reason)."""
+    bound = args.max_eigenvalue
+    if bound is None:
+        return None
+    if not 0 < bound < 1:  # NaN too
+        raise BadInput(
+            f"--max-eigenvalue must be in (0, 1) (a bound on walking's delta^2), got {bound}"
+        )
+    gaits = [args.gait] if hasattr(args, "gait") else args.gaits.split(",")
+    if "running" in [g.strip() for g in gaits]:
+        raise BadInput(
+            "--max-eigenvalue is for walking only: running's restricted Poincaré map is not "
+            "delta^2 (its lift-off and touchdown move with the orbit; give a sweep --gaits "
+            "walking)"
+        )
+    return bound
 
 
 def check_writable(path: str, option: str) -> None:

@@ -64,6 +64,9 @@ def _check_method(args: argparse.Namespace) -> None:
                 f"{given[0]} has no meaning for --method bezier (use --method collocation)"
             )
         return
+    if args.max_eigenvalue is not None:
+        raise BadInput("--max-eigenvalue is a bound of the Bézier NLP's delta^2; the "
+                       "collocation does not keep it (use --method bezier)")  # fmt: skip
     from planar_biped.collocation.optimize import DEFAULT_INTERVALS, check_collocation
 
     check_collocation(args.gait, DEFAULT_INTERVALS if args.intervals is None else args.intervals)

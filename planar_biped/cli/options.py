@@ -75,8 +75,8 @@ def model_options(p: argparse.ArgumentParser) -> None:
 
 
 def settings_options(p: argparse.ArgumentParser) -> None:
-    """--degree, --flight-degree, --nodes, --clearance, --min-flight, --max-torque-rate and
-    --braking-cost: the NLP's discretization, design bounds and cost
+    """--degree, --flight-degree, --nodes, --clearance, --min-flight, --max-torque-rate,
+    --braking-cost and --max-eigenvalue: the NLP's discretization, design bounds and cost
     (:class:`planar_biped.defaults.ProblemSettings`)."""
     p.add_argument(
         "--degree",
@@ -124,6 +124,14 @@ def settings_options(p: argparse.ArgumentParser) -> None:
         metavar="K",
         help="adds K max(-P, 0) to eq. 6's max(P, 0), P = c_P u^2 + u qdot (default 0, the "
         "paper's; 1 charges |P|)",
+    )
+    p.add_argument(
+        "--max-eigenvalue",
+        type=float,
+        default=None,
+        metavar="LAMBDA",
+        help="walking: delta^2, the restricted Poincaré map's eigenvalue, at most LAMBDA in "
+        "(0, 1) (default: none, the paper's)",
     )
 
 

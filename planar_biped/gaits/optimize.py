@@ -42,6 +42,10 @@ BEST_WITHIN = 1e-3  # a start "reached the best" when its cot is within 0.1 % of
 # among them is the lower peak torque u_max, then the earlier start (see choose)
 EQUAL_COST = 1e-5
 SHOWN_REASONS = 3  # a failure's message names its first reasons; the best point has them all
+RUNNING_EIGENVALUE = (
+    "max_eigenvalue bounds walking's delta^2 only: running's restricted Poincaré map is not "
+    "delta^2 (its lift-off and touchdown move with the orbit; docs/validation.md)"
+)
 
 
 def check_inputs(speed: float, c_P: float, mu: float) -> None:
@@ -65,14 +69,16 @@ def problem_for(
     flight_degree: int = FLIGHT_DEGREE,
     max_torque_rate: float | None = None,
     braking_cost: float = 0.0,
+    max_eigenvalue: float | None = None,
 ):
     """The (cached) NLP of a gait for a robot (URDF path, shipped name or RobotSpec), of the
     settings :class:`~planar_biped.defaults.ProblemSettings` names."""
     spec = RobotSpec.of(robot)
     rate = None if max_torque_rate is None else float(max_torque_rate)
+    bound = None if max_eigenvalue is None else float(max_eigenvalue)
     settings = ProblemSettings(
         int(degree), int(nodes), float(clearance), float(min_flight), int(flight_degree),
-        rate, float(braking_cost),
+        rate, float(braking_cost), bound,
     )  # fmt: skip
     return _problem(spec, spec.load().urdf_sha256, gait, settings)
 
@@ -88,8 +94,10 @@ def _problem(spec: RobotSpec, _sha256: str, gait: str, settings: ProblemSettings
     if gait == "walking":
         from planar_biped.gaits.walking import WalkingProblem
 
-        return WalkingProblem(robot, **common)
+        return WalkingProblem(robot, **common, max_eigenvalue=settings.max_eigenvalue)
     if gait == "running":
+        if settings.max_eigenvalue is not None:
+            raise BadInput(RUNNING_EIGENVALUE)
         from planar_biped.gaits.running import RunningProblem
 
         flight: dict[str, Any] = {
@@ -113,6 +121,7 @@ def optimize_gait(
     flight_degree: int = FLIGHT_DEGREE,
     max_torque_rate: float | None = None,
     braking_cost: float = 0.0,
+    max_eigenvalue: float | None = None,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     starts: int = 1,
@@ -123,7 +132,8 @@ def optimize_gait(
     ``robot`` is a URDF path, a shipped name or a :class:`RobotSpec` (URDF and mapping);
     ``c_P`` [W/(N m)^2] the motor loss coefficient; ``mu`` the friction coefficient;
     ``degree``, ``nodes``, ``clearance`` [m], ``min_flight`` [s], ``flight_degree``,
-    ``max_torque_rate`` [N m/s] and ``braking_cost`` the NLP's settings
+    ``max_torque_rate`` [N m/s], ``braking_cost`` and ``max_eigenvalue`` (walking: delta^2,
+    the restricted Poincaré map's eigenvalue, at most this) the NLP's settings
     (:class:`~planar_biped.defaults.ProblemSettings`);
     ``warm_start`` a neighbouring solution of the same gait and robot (continuation);
     ``also_cold`` also solves from the default guess and keeps the cheaper converged gait
@@ -137,7 +147,7 @@ def optimize_gait(
     if not isinstance(starts, int) or starts < 1:
         raise BadInput(f"starts must be a positive integer, got {starts!r}")
     settings = ProblemSettings(degree, nodes, clearance, min_flight, flight_degree,
-                               max_torque_rate, braking_cost)  # fmt: skip
+                               max_torque_rate, braking_cost, max_eigenvalue)  # fmt: skip
     problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, settings)
     tried = [_first_start(problem, solve, gait, speed, warm_start, also_cold)]
     tried += [_random_start(problem, solve, speed, k, seed) for k in range(1, starts)]
@@ -159,6 +169,7 @@ def optimize_start(
     flight_degree: int = FLIGHT_DEGREE,
     max_torque_rate: float | None = None,
     braking_cost: float = 0.0,
+    max_eigenvalue: float | None = None,
     warm_start: Gait | None = None,
     also_cold: bool = False,
     seed: int = 0,
@@ -169,7 +180,7 @@ def optimize_start(
     sample) and the reasons of the points that gave none; :func:`best_of_starts` of a
     point's starts is :func:`optimize_gait`'s result."""
     settings = ProblemSettings(degree, nodes, clearance, min_flight, flight_degree,
-                               max_torque_rate, braking_cost)  # fmt: skip
+                               max_torque_rate, braking_cost, max_eigenvalue)  # fmt: skip
     problem, solve, unsampled = _search(gait, speed, robot, c_P, mu, settings)
     if start == 0:
         return _first_start(problem, solve, gait, speed, warm_start, also_cold), unsampled
@@ -196,6 +207,10 @@ def check_settings(settings: ProblemSettings) -> None:
     k = s.braking_cost
     if not (isinstance(k, int | float) and math.isfinite(k) and k >= 0):
         raise BadInput(f"braking_cost must be a non-negative number, got {k!r}")
+    bound = s.max_eigenvalue
+    real = isinstance(bound, int | float) and not isinstance(bound, bool)
+    if bound is not None and not (real and 0 < bound < 1):  # NaN fails 0 < bound
+        raise BadInput(f"max_eigenvalue must be a number in (0, 1) or None, got {bound!r}")
 
 
 def _search(gait, speed, robot, c_P, mu, settings: ProblemSettings):

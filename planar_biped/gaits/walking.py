@@ -80,10 +80,13 @@ class WalkingProblem(GaitProblem):
         functions: RobotFunctions | None = None,
         max_torque_rate: float | None = None,
         braking_cost: float = 0.0,
+        max_eigenvalue: float | None = None,
     ) -> None:
         bounds = {"max_torque_rate": max_torque_rate, "braking_cost": braking_cost}
         super().__init__(robot, degree=degree, nodes=nodes, functions=functions, **bounds)
         self.swing_clearance = clearance  # [m]
+        # delta^2 <= this: the restricted Poincaré map's eigenvalue (ProblemSettings)
+        self.max_eigenvalue = None if max_eigenvalue is None else float(max_eigenvalue)
         self.impact_kernel = impact_kernel(self.functions, self.zd)
         self._build()
 
@@ -113,6 +116,8 @@ class WalkingProblem(GaitProblem):
         step_length = pre["swing_foot"][0]
         nlp.constrain("orbit integral > 0", nodes.integral / weight, scale=units.unit(3, 1))
         nlp.constrain("delta^2 < 1", 1 - delta**2, MIN_DELTA_GAP)
+        if self.max_eigenvalue is not None:  # the restricted Poincaré map's eigenvalue
+            nlp.constrain("delta^2 <= max_eigenvalue", self.max_eigenvalue - delta**2)
         nlp.constrain("delta > 0", delta)
         nlp.constrain("theta_dot+ > 0", post.theta_dot)
         constrain_impulse(nlp, post.impulse, mu, robot, units.length)  # per unit theta_dot-
@@ -173,6 +178,14 @@ class WalkingProblem(GaitProblem):
         delta = pre["momentum"] * pre["kappa1"]  # L+ / L-, L- = 1 / kappa1(theta-)
         return {"alpha": alpha, "theta_plus": th_p, "ends": ends, "pre": pre, "post": post,
                 "delta": delta}  # fmt: skip
+
+    def discretization(self) -> dict:
+        """The base's record, and the bound on delta^2 only when set (a file without it has
+        the paper's problem)."""
+        recorded = super().discretization()
+        if self.max_eigenvalue is not None:
+            recorded["max_eigenvalue"] = self.max_eigenvalue
+        return recorded
 
     def _with_slack(self, alpha_free: np.ndarray, theta_minus: float, speed: float):
         """A full variable vector with slacks just above the integrand's mechanical part

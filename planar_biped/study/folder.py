@@ -113,7 +113,7 @@ def unconverged_name(name: str) -> str:
 
 
 # settings whose absence from a file means their default (the paper's problem), not "unknown"
-UNSET = {"max_torque_rate": None, "braking_cost": 0.0}
+UNSET = {"max_torque_rate": None, "braking_cost": 0.0, "max_eigenvalue": None}
 
 
 def _number(value) -> float:
@@ -124,8 +124,8 @@ def _number(value) -> float:
 def _setting_of(path: Path) -> tuple[str, float, float, dict] | None:
     """(URDF sha256, c_P, mu, the NLP settings it records) of a sweep.json or gait file, None
     if it is unreadable. A gait file's settings are those of its gait's NLP (walking: no
-    ``min_flight``); files older than a setting do not record it (the torque rate bound and
-    the braking cost: a file without them has none)."""
+    ``min_flight``); files older than a setting do not record it (the torque rate bound,
+    the braking cost and the bound on delta^2: a file without them has none)."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         recorded = doc.get("settings") or doc.get("parameters") or {}

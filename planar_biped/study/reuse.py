@@ -55,6 +55,7 @@ def settings_of(gait: Gait) -> ProblemSettings:
         int(p.get("flight_degree", DEFAULT_SETTINGS.flight_degree)),
         None if p.get("max_torque_rate") is None else float(p["max_torque_rate"]),
         float(p.get("braking_cost", 0.0)),
+        None if p.get("max_eigenvalue") is None else float(p["max_eigenvalue"]),
     )
 
 
