@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,6 +107,8 @@ def table1_block() -> str:
 def headline_block() -> str:
     """The transition at the paper's setting (docs/sweep.json) and as the parametrization grows
     (docs/convergence.json: stance degrees, the torque-rate bound, the collocation limit)."""
+    from planar_biped.paper import PAPER_TRANSITION_SPEED
+
     sweep = _json("sweep.json")
     settings, transition = sweep["settings"], sweep["transition"]
     walk, run = (_row(sweep, g)["metrics"]["cot"] for g in ("walking", "running"))
@@ -113,7 +116,8 @@ def headline_block() -> str:
         f"At the paper's parametrization (stance Bézier degree {settings['degree']}, flight "
         f"degree {settings.get('flight_degree', 3)}) **running becomes cheaper than walking at "
         f"{transition['speed']:.2f} m/s** (`planar-biped sweep`; at 2 m/s walking costs "
-        f"{walk:.4f}, running {run:.4f}); the paper finds 2.05 m/s, humans about 2 m/s."
+        f"{walk:.4f}, running {run:.4f}); the paper finds {PAPER_TRANSITION_SPEED:.2f} m/s, "
+        "humans about 2 m/s."
     ]
     if (DOCS / "convergence.json").is_file():
         lines.append(_converged_sentence(_json("convergence.json")))
@@ -230,12 +234,372 @@ def modules_block() -> str:
     return "\n\n".join(tables) + "\n"
 
 
+# ---- docs/results.md: the prose around Table 1, every number and verdict from the JSON ---
+NODES_TOLERANCE = 0.005  # the quadrature is converged when 20-40 nodes agree this well in cot
+
+
+_UNIT = re.compile(r"(m|cm|ms|s|Hz|N|m/s|%)\W*$")
+
+
+def _wrap(text: str) -> str:
+    """One paragraph as the pages wrap their prose (95 columns), never breaking a number from
+    its unit nor starting a line with what Markdown reads as a quote or a list ("> 0.0264")."""
+    words = text.split(" ")
+    glued = [words[0]]
+    for word in words[1:]:
+        unit = _UNIT.match(word) and re.search(r"\d$", glued[-1])
+        if unit or word[:1] in "<>+-*#|" or word == "vs":
+            glued[-1] += "\0" + word
+        else:
+            glued.append(word)
+    wrapped = textwrap.fill(" ".join(glued), 95, break_long_words=False, break_on_hyphens=False)
+    return wrapped.replace("\0", " ") + "\n"
+
+
+def _fraction(ratio: float) -> str:
+    """``ratio`` as the fraction a sentence says ("half", "a third of"), else a per cent."""
+    for value, word in ((1 / 4, "a quarter of"), (1 / 3, "a third of"), (1 / 2, "half")):
+        if abs(ratio / value - 1) < 0.12:
+            return word
+    return f"{ratio:.0%} of".replace("%", " %")
+
+
+def _range(values: list[float], fmt: str, unit: str = "") -> str:
+    """``lo-hi unit`` of the values as ``fmt`` shows them, one value when they agree."""
+    lo, hi = format(min(values), fmt), format(max(values), fmt)
+    return (lo if lo == hi else f"{lo}-{hi}") + unit
+
+
+def _speeds_text(speeds: list[float]) -> str:
+    """1.5, 1.6, 1.7 -> "1.5-1.7"; 2.4, 2.5 -> "2.4 and 2.5" (runs of the 0.1 m/s grid)."""
+    runs: list[list[float]] = []
+    for v in sorted(speeds):
+        if runs and abs(v - runs[-1][-1] - 0.1) < 1e-6:
+            runs[-1].append(v)
+        else:
+            runs.append([v])
+    parts = [
+        f"{r[0]:.1f}-{r[-1]:.1f}" if len(r) > 2 else " and ".join(f"{v:.1f}" for v in r)
+        for r in runs
+    ]
+    return ", ".join(parts[:-1]) + (" and " if len(parts) > 1 else "") + parts[-1]
+
+
+def _dearer_points(sweep: dict) -> tuple[int, int, list[list[tuple[str, float, float]]]]:
+    """(points, points whose starts agree within BEST_WITHIN, the others grouped by size):
+    an other is (gait, speed, how much dearer the worse start settled), and a group starts
+    where the excess jumps by more than 3x."""
+    from planar_biped.gaits.optimize import BEST_WITHIN
+
+    points = [(g, p) for g in ("walking", "running") for p in sweep["gaits"][g]]
+    off = sorted(
+        (
+            (g, p["speed"], p["starts"]["cot_spread"] / p["metrics"]["cot"])
+            for g, p in points
+            if p["starts"]["cot_spread"] > BEST_WITHIN * p["metrics"]["cot"]
+        ),
+        key=lambda x: x[2],
+    )
+    groups: list[list[tuple[str, float, float]]] = []
+    for item in off:
+        if groups and item[2] <= 3 * groups[-1][-1][2]:
+            groups[-1].append(item)
+        else:
+            groups.append([item])
+    return len(points), len(points) - len(off), groups
+
+
+def _group_text(group: list[tuple[str, float, float]]) -> str:
+    where = ", ".join(
+        f"{g} at {_speeds_text([s for gg, s, _ in group if gg == g])} m/s"
+        for g in ("walking", "running")
+        if any(gg == g for gg, _, _ in group)
+    )
+    return f"{_range([100 * x for _, _, x in group], '.2g')} % ({where})"
+
+
+def _variants(fidelity: dict, group: str) -> list[dict]:
+    """The fidelity study's variants of one group that found a transition."""
+    return [v for v in fidelity["variants"] if v["group"] == group and v["transition"]]
+
+
+def _crossing(variant: dict) -> float:
+    return variant["transition"]["speed"]
+
+
+def continuation_block() -> str:
+    """The default sweep's starts (docs/sweep.json) and the fidelity study's range of the
+    transition over the paper's unknowns (docs/fidelity.json)."""
+    from planar_biped.gaits.optimize import BEST_WITHIN
+
+    sweep, fidelity = _json("sweep.json"), _json("fidelity.json")
+    n, agree, groups = _dearer_points(sweep)
+    converged = sum(p["converged"] for g in sweep["gaits"].values() for p in g)
+    text = (
+        "`planar-biped sweep` with the defaults gives the figure above (also Fig. 4a/4b, the "
+        "parts of the cost, and Fig. 3b/3c, the touchdown configurations with the impact "
+        "force, below): "
+        + (f"all {n} gaits converge" if converged == n else f"{converged} of {n} gaits converge")
+        + f", every speed reached by continuation from both sides (at {agree} of the {n} points "
+        f"both sides reach the same optimum within {BEST_WITHIN:.1%}".replace("%", " %")
+    )
+    if groups:
+        text += (
+            "; at the others one side settles "
+            + " or ".join(_group_text(g) for g in groups)
+            + " dearer"
+        )
+    base = _variants(fidelity, "baseline")[0]
+    paper = [v for v in fidelity["variants"] if v["group"] != "degree" and v["transition"]]
+    clearance = [base, *_variants(fidelity, "clearance")]
+    mu = [base, *_variants(fidelity, "mu")]
+    flight = max(_variants(fidelity, "min_flight"), key=lambda v: v["settings"]["min_flight"])
+    nodes = [base, *_variants(fidelity, "nodes")]
+    spread = max(
+        max(c) / min(c) - 1
+        for c in ([v["table1"][g]["cot"] for v in nodes] for g in ("walking", "running"))
+    )
+    node_counts = sorted(v["settings"]["nodes"] for v in nodes)
+    counts = ", ".join(str(k) for k in node_counts[:-1]) + f" and {node_counts[-1]}"
+    agreement = (
+        f"agree within {NODES_TOLERANCE:.1%} in cot"
+        if spread <= NODES_TOLERANCE
+        else f"differ by up to {spread:.1%} in cot"
+    ).replace("%", " %")
+    shift = max(abs(_crossing(v) - _crossing(base)) for v in paper)
+    degree_shift = max(abs(_crossing(v) - _crossing(base)) for v in _variants(fidelity, "degree"))
+    text += (
+        "). The [fidelity study](fidelity.md) (`planar-biped fidelity`) varies each of the "
+        "paper's unknowns: with the paper's Bézier degrees every plausible choice gives "
+        f"{_range([_crossing(v) for v in paper], '.2f')} m/s (swing clearance "
+        f"{_range([100 * v['settings']['clearance'] for v in clearance], '.0f')} cm "
+        f"{_range([_crossing(v) for v in clearance], '.2f')}, "
+        + ", ".join(
+            f"{re.sub(r' [0-9]{4}$', '', v['label'])}'s segment table {_crossing(v):.2f}"
+            for v in _variants(fidelity, "segments")
+        )
+        + f", μ {_range([v['mu'] for v in mu], '.1f')} {_range([_crossing(v) for v in mu], '.2f')}"
+        f", a {1000 * flight['settings']['min_flight']:.0f} ms shortest flight "
+        f"{_crossing(flight):.2f}; {counts} quadrature nodes {agreement}). The Bézier degree "
+        + ("itself moves it more" if degree_shift > shift else "moves it less")
+        + ": see [convergence](convergence.md)."
+    )
+    return _wrap(text)
+
+
+# (metric, subject, sign of subject - other in the paper, held: the noun phrase after "has",
+#  not held: the clause, number format, unit); the steps' two are joined ("longer and
+#  lower-frequency steps") when both hold.
+RELATIONS = [
+    ("w_stat", "walking", 1, "more static work", "does **not** have more static work", ".4f", ""),
+    ("u_max_hip", "walking", 1, "larger torques", "does **not** have larger torques", ".0f",
+     " N m"),
+    ("w_imp", "walking", -1, "a smaller impact loss", "does **not** lose less at the impact",
+     ".4f", ""),
+    ("step_length", "walking", 1, "longer", "does **not** take longer steps", ".2f", " m"),
+    ("step_frequency", "walking", -1, "lower-frequency", "does **not** take lower-frequency steps",
+     ".1f", " Hz"),
+    ("delta", "running", 1, "the larger δ", "does **not** have the larger δ", ".3f", ""),
+]  # fmt: skip
+# why a relation fails here, said when it does
+WHY_NOT = {"w_imp": "this point-foot runner touches down almost tangentially from a short flight"}
+
+
+def _relations(ours: dict, paper: dict) -> str:
+    """The paper's walk/run relations at 2 m/s, each measured here: held or not held."""
+    held: dict[str, list[str]] = {"walking": [], "running": []}
+    failed = []
+    for key, subject, sign, phrase, negated, fmt, unit in RELATIONS:
+        other = "running" if subject == "walking" else "walking"
+        if (paper[subject][key] - paper[other][key]) * sign <= 0:
+            raise ValueError(f"the paper's {key} relation is not {subject} {phrase}")
+        a, b = format(ours[subject][key], fmt), format(ours[other][key], fmt)
+        if (ours[subject][key] - ours[other][key]) * sign > 0:
+            held[subject].append(f"{phrase} ({a} {'>' if sign > 0 else '<'} {b}{unit}, held)")
+        else:
+            why = f": {WHY_NOT[key]}" if key in WHY_NOT else ""
+            failed.append(f"{subject} {negated} ({a} vs {b}{unit}, not held{why})")
+    steps = [h for h in held["walking"] if h.startswith(("longer ", "lower-frequency "))]
+    walking = [h for h in held["walking"] if h not in steps]
+    if steps:
+        walking.append(" and ".join(steps) + " steps")
+    clauses = []
+    if walking:
+        clauses.append("walking has " + ", ".join(walking))
+    if held["running"]:
+        clauses.append(("running " if walking else "running has ") + ", ".join(held["running"]))
+    said = ", and ".join(clauses)
+    return "; ".join(([said] if said else []) + failed)
+
+
+def _step(metrics: dict) -> str:
+    return f"{metrics['step_length']:.2f} m at {metrics['step_frequency']:.1f} Hz"
+
+
+def _differences(ours: dict, paper: dict, flight: float) -> str:
+    """Where this model's 2 m/s gaits differ from the paper's, and why where that is known."""
+    walk, run, p_walk, p_run = ours["walking"], ours["running"], paper["walking"], paper["running"]
+    parts = [f"the walking w_stat is {_fraction(walk['w_stat'] / p_walk['w_stat'])} the paper's"]
+    if walk["w_stat"] < p_walk["w_stat"]:
+        parts[-1] += (
+            " because the fitted c_P is the one that makes the whole walking cot match, and this "
+            f"model needs more positive work for it (its walk is {_step(walk)}, the paper's "
+            f"{_step(p_walk)})"
+        )
+    lower = walk["u_max_hip"] < p_walk["u_max_hip"]
+    parts.append(
+        f"the walking hip-torque peak is {'lower' if lower else 'higher'} "
+        f"({walk['u_max_hip']:.0f} vs {p_walk['u_max_hip']:.0f} N m)"
+        + (" with it" if lower else "")
+    )
+    cheaper = run["cot"] < p_run["cot"]
+    parts.append(
+        f"running at 2 m/s is {abs(1 - run['cot'] / p_run['cot']):.0%}".replace("%", " %")
+        + f" {'cheaper' if cheaper else 'dearer'} than the paper's ({run['cot']:.3f} vs "
+        f"{p_run['cot']:.3f}), which moves the crossing to a {'lower' if cheaper else 'higher'}"
+        " speed"
+    )
+    parts.append(
+        f"the running impact loss is {_fraction(run['w_imp'] / p_run['w_imp'])} the paper's"
+    )
+    if run["w_imp"] < p_run["w_imp"]:
+        parts[-1] += (
+            f" because the optimal flight is short (about {flight:.2f} s) and the foot lands "
+            "nearly tangentially"
+        )
+    higher = {g: ours[g]["delta"] > paper[g]["delta"] for g in ours}
+    text = (
+        f"the walking δ is {'higher' if higher['walking'] else 'lower'} ({walk['delta']:.3f} vs "
+        f"{p_walk['delta']:.3f})"
+    )
+    if higher["walking"] == (walk["w_imp"] < p_walk["w_imp"]):  # the momentum an impact keeps
+        text += (
+            f", as its {'smaller' if higher['walking'] else 'larger'} impact loss "
+            f"({walk['w_imp']:.4f} vs {p_walk['w_imp']:.4f}) implies"
+        )
+    text += (
+        f", {'while' if higher['running'] != higher['walking'] else 'and'} the running δ is "
+        f"{'higher' if higher['running'] else 'lower'} ({run['delta']:.3f} vs "
+        f"{p_run['delta']:.3f}), its L⁻ being taken at lift-off before a flight that the "
+        "paper's runner spends differently"
+    )
+    parts.append(text)
+    kinds = {
+        g: ("longer" if ours[g]["step_length"] > paper[g]["step_length"] else "shorter")
+        + ", "
+        + ("lower" if ours[g]["step_frequency"] < paper[g]["step_frequency"] else "higher")
+        + "-frequency"
+        for g in ours
+    }
+    steps = (
+        f"both gaits take {kinds['walking']} steps than the paper's"
+        if kinds["walking"] == kinds["running"]
+        else f"walking takes {kinds['walking']} steps than the paper's, running "
+        f"{kinds['running']} ones"
+    )
+    parts.append(
+        f"{steps} (walking {_step(walk)} vs {_step(p_walk)}, running {_step(run)} vs "
+        f"{_step(p_run)}): the step the optimizer chooses when electric energy is the only cost, "
+        "for a model whose segments and constraints the paper does not fully give (`fidelity.md`)"
+    )
+    return "; ".join(parts)
+
+
+def relations_block() -> str:
+    """The paper's walk/run relations and where the numbers differ from the paper's, at 2 m/s
+    (docs/sweep.json beside planar_biped.paper.PAPER_TABLE1)."""
+    from planar_biped.paper import PAPER_TABLE1
+
+    sweep = _json("sweep.json")
+    ours = {g: _row(sweep, g)["metrics"] for g in ("walking", "running")}
+    flight = ours["running"]["flight_duration"]
+    return _wrap(
+        f"The paper's walk/run relations at 2 m/s, as measured here: "
+        f"{_relations(ours, PAPER_TABLE1)}. Where the numbers differ: "
+        f"{_differences(ours, PAPER_TABLE1, flight)}."
+    )
+
+
+def calibration_block() -> str:
+    """The calibrated c_P (docs/sweep.json, the default it ran with) and the transition over a
+    decade of c_P (docs/transition_vs_cp.json, on the grid of the command's defaults)."""
+    from planar_biped.paper import PAPER_TABLE1
+
+    sweep, rows = _json("sweep.json"), _json("transition_vs_cp.json")
+    c_p = sweep["c_P"]
+    walk = _row(sweep, "walking")["metrics"]["cot"]
+    factors = [r["c_P"] / c_p for r in rows]
+    crossings = [r["transition"]["speed"] for r in rows if r["transition"]]
+    span = max(factors) / min(factors)
+    decade = "a decade" if abs(span / 10 - 1) < 0.05 else f"a factor {span:.0f}"
+    start, stop, step = _default("transition-vs-cp", "speeds").split(":")
+    return _wrap(
+        "c_P [W/(N m)²] = R / (k_t n)² is the copper-loss coefficient of the motors, which the "
+        "paper does not state. Protocol: fit one number, predict the rest. `planar-biped "
+        "calibrate` finds the c_P at which the optimal walking gait at 2 m/s costs the paper's "
+        f"{PAPER_TABLE1['walking']['cot']:.4f}: **c_P = {c_p:.3e}**".replace("e-0", "e-")
+        + f" (bisection in log c_P; at this value the sweep's walk at 2 m/s costs {walk:.5f}). "
+        'That value, "calibrated to Table 1, walking cot at 2 m/s", is the default of '
+        "`optimize`, `sweep` and `fidelity` (`--cp` overrides it); `calibrate` fits it, "
+        "`transition-vs-cp` scales it (`--factors`), and `simulate`, `replay` and `transition` "
+        "use the c_P recorded in the gait files. The running cost, the transition speed and "
+        "every other Table 1 entry are predictions. `planar-biped calibrate --quantity w_stat` "
+        "fits the static work instead (a study option); `planar-biped transition-vs-cp` shows "
+        f"the transition speed over {decade} of c_P: "
+        + (
+            f"from {min(factors):.2g} to {max(factors):.2g} times the calibrated value it "
+            f"stays at {_range(crossings, '.2f')} m/s"
+            if len(crossings) == len(rows)
+            else f"it crosses at {len(crossings)} of the {len(rows)} values of c_P"
+        )
+        + f" (`transition_vs_cp.png`, speeds {start}-{stop} m/s in steps of {step})."
+    )
+
+
+def _default(command: str, option: str) -> str:
+    """The default of one option of one subcommand, from the parser itself."""
+    from planar_biped.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices[command].get_default(option)
+
+
+def table1_intro_block() -> str:
+    """The README's words before Table 1: the one fitted number, c_P (docs/sweep.json)."""
+    c_p = f"{_json('sweep.json')['c_P']:.3e}".replace("e-0", "e-")
+    return _wrap(
+        "**Table 1** at 2 m/s, beside the paper's (`planar-biped sweep`, `results/table1.md`). "
+        f"The walking cot is the one number fitted (the motor coefficient c_P = {c_p} W/(N m)², "
+        "`planar-biped calibrate`); every other entry is a prediction:"
+    )
+
+
+def clearance_block() -> str:
+    """The swing-foot clearance the sweep ran with (docs/sweep.json) and the lift-off bound."""
+    from planar_biped.defaults import MIN_LIFTOFF_SPEED
+
+    clearance = _json("sweep.json")["settings"]["clearance"]
+    return _wrap(
+        f"The swing foot must clear the ground by {100 * clearance:.0f} cm at mid-step through "
+        "a bound h·16 s²(1 − s)² with zero slope at lift-off and touchdown, and the released foot "
+        f"lifts off at ≥ {MIN_LIFTOFF_SPEED:g} m/s: a bound with a slope at the ends "
+        "(h·4 s(1 − s)) forces the released foot up and the swing foot down at touchdown, a "
+        "collision that costs several times the paper's impact loss ([physics](physics.md))."
+    )
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "table1": table1_block,
     "headline": headline_block,
     "modules": modules_block,
     "cli": cli_block,
     "convergence": convergence_block,
+    "continuation": continuation_block,
+    "relations": relations_block,
+    "calibration": calibration_block,
+    "clearance": clearance_block,
+    "table1-intro": table1_intro_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
