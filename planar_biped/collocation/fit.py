@@ -65,3 +65,42 @@ def _fit(theta, theta_dot, joints, rates, degree: int) -> dict:
         "fit_error": float(np.abs(h - joints.T).max()),
         "fit_slope_error": float(np.abs(dh - slope.T).max()),
     }
+
+
+FLIGHT_FIT_DEGREES = (8, 6, 5, 4, 3)  # tried in turn, as FIT_DEGREES
+
+
+def fit_flight_constraints(
+    t: np.ndarray, joints: np.ndarray, rates: np.ndarray,
+    degrees: tuple[int, ...] = FLIGHT_FIT_DEGREES,
+) -> dict | None:  # fmt: skip
+    """The flight's virtual constraints for the paper's controller from a collocation
+    running gait: ``alpha_flight`` (4 x (degree + 1)), a Bézier in s = t / T_f of the joints
+    q_b [rad] over the flight's samples at times t (n,) [s] from lift-off (t[0] = 0, t[-1] =
+    T_f), its ends fixed to the samples' positions and rates (so the controller starts the
+    flight with no tracking error and lands in the file's touchdown state; the layout of a
+    Bézier running gait's ``alpha_flight``, :class:`planar_biped.sim.controller.
+    FlightConstraints`), the ``flight_duration`` T_f [s] and the fit's largest error
+    (``flight_fit_error`` [rad]); the highest of ``degrees`` whose points stay within
+    LARGEST_POINT, None when none does or the flight has too few samples."""
+    duration = float(t[-1] - t[0])
+    if duration <= 0 or len(t) < 2 * max(degrees):
+        return None
+    s = (t - t[0]) / duration
+    for degree in degrees:
+        alpha = np.zeros((4, degree + 1))
+        alpha[:, 0], alpha[:, -1] = joints[0], joints[-1]
+        alpha[:, 1] = alpha[:, 0] + rates[0] * duration / degree
+        alpha[:, -2] = alpha[:, -1] - rates[-1] * duration / degree
+        B = bernstein(s, degree)
+        fixed, free = [0, 1, degree - 1, degree], list(range(2, degree - 1))
+        if free:
+            rest = joints.T - alpha[:, fixed] @ B[fixed]
+            solution, *_ = np.linalg.lstsq(B[free].T, rest.T, rcond=None)
+            alpha[:, free] = solution.T
+        if np.abs(alpha).max() <= LARGEST_POINT:
+            h = bezier(alpha, s)[0]
+            return {"alpha_flight": alpha, "flight_duration": duration,
+                    "flight_fit_degree": degree,
+                    "flight_fit_error": float(np.abs(h - joints.T).max())}  # fmt: skip
+    return None

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from planar_biped.collocation.fit import fit_virtual_constraints
+from planar_biped.collocation.fit import fit_flight_constraints, fit_virtual_constraints
 from planar_biped.collocation.reconstruct import (
     effort_time,
     flight_samples,
@@ -94,7 +94,7 @@ def _step(problem, values: dict, samples: int) -> tuple[np.ndarray, list[str], l
     for k, p in enumerate(problem.phases):
         T = float(values[f"{p.name}_duration"])
         local = mesh_times(problem.fractions, T, per)[(1 if k else 0) :]
-        parts.append(_phase_samples(problem, values, p.name, local))
+        parts.append({**_phase_samples(problem, values, p.name, local), "t": local})
         t.append(start + local)
         phase += [p.name] * len(local)
         start += T
@@ -158,8 +158,28 @@ def collocation_gait(
         "braking_cost": problem.options.braking_cost,
         "virtual_degree": problem.options.virtual_degree,
     }
+    if running:
+        record.update(_running_record(robot, stance, parts[1], theta_dot, metrics["delta"]))
     return assemble(
         problem.gait, problem, _Record(jsonable(record)), solution, speed=speed, c_P=c_P,
         mu=mu, urdf_given=urdf_given, reasons=reasons, metrics=metrics,
         trajectory=trajectory, cot_quadrature=float(out["cot"]),
     )  # fmt: skip
+
+
+def _running_record(robot, stance: dict, flight: dict, theta_dot: np.ndarray,
+                    delta: float) -> dict:  # fmt: skip
+    """What a running collocation gait adds for the paper's controller and the orbit's
+    record: the lift-off rate theta_dot_minus [rad/s], the flight's virtual constraints
+    (:func:`~.fit.fit_flight_constraints`, from the lift-off state on), and the momenta
+    [kg m^2/s] about the stance foot at lift-off (L_minus), about the new stance foot after
+    touchdown (L_plus = delta L_minus) and about the centre of mass in flight (L_com)."""
+    q_lift, v_lift = stance["q"][-1], stance["v"][-1]
+    t = np.concatenate([[0.0], flight["t"]])
+    joints = np.vstack([q_lift[3:], flight["q"][:, 3:]])
+    rates = np.vstack([v_lift[3:], flight["v"][:, 3:]])
+    L_minus = robot.angular_momentum(q_lift, v_lift, np.zeros(2))
+    L_com = robot.angular_momentum(q_lift, v_lift, robot.com(q_lift))
+    fit = fit_flight_constraints(t, joints, rates) or {"flight_fit_error": None}
+    return {"theta_dot_minus": float(theta_dot[-1]), **fit, "L_minus": L_minus,
+            "L_plus": delta * L_minus, "L_com": L_com}  # fmt: skip

@@ -63,3 +63,27 @@ def test_stance_ends_at_zero_normal_force_and_the_flight_is_ballistic(optimum):
     t = tr.t[flight]
     fit = np.polyfit(t, com[:, 1], 2)
     assert fit[0] == pytest.approx(-robot.gravity_acceleration / 2, rel=1e-3)
+
+
+def test_the_file_carries_the_flight_constraints_from_lift_off_to_touchdown(optimum):
+    """theta_dot at lift-off, and a Bézier in flight time that starts at the lift-off joints
+    and rates and ends at the touchdown joints (the controller's flight constraints), within
+    its stated fit error of the flight samples."""
+    from planar_biped.hzd.bezier import bezier
+    from planar_biped.hzd.phase import phase_weights
+
+    _, gait = optimum
+    p, tr = gait.parameters, gait.trajectory
+    robot = load_robot(gait.robot["urdf"])
+    lift = max(k for k, phase in enumerate(tr.phase) if phase == "stance")
+    v = tr.v[lift]
+    assert p["theta_dot_minus"] == pytest.approx(v[2] + v[3:] @ phase_weights(robot), rel=1e-9)
+    alpha, T = np.asarray(p["alpha_flight"]), p["flight_duration"]
+    assert T == pytest.approx(gait.metrics["flight_duration"], rel=1e-9)
+    s = (tr.t[lift:] - tr.t[lift]) / T
+    h, dh, _ = bezier(alpha, s)
+    assert np.allclose(h[:, 0], tr.q[lift, 3:]) and np.allclose(h[:, -1], tr.q[-1, 3:])
+    assert np.allclose(dh[:, 0] / T, v[3:])
+    assert np.abs(h - tr.q[lift:, 3:].T).max() <= 2 * p["flight_fit_error"] + 1e-6
+    assert p["flight_fit_error"] < 1e-2  # [rad]
+    assert p["L_plus"] == pytest.approx(p["delta"] * p["L_minus"])
