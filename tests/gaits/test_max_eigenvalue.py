@@ -93,6 +93,19 @@ def test_running_is_refused_with_the_reason() -> None:
         optimize_gait("running", 2.0, max_eigenvalue=0.7)
 
 
+@pytest.mark.slow  # the running optimum and its Poincaré map: about 20 s
+def test_running_s_dominant_eigenvalue_is_not_delta_squared() -> None:
+    """Why running refuses the bound: its closed loop's dominant eigenvalue at the default
+    epsilon (0.973 at 2 m/s) is not its delta^2 (0.940), as walking's is."""
+    from planar_biped.sim.closed_loop import simulate
+
+    gait = optimal_gait("running", 2.0)
+    result = simulate(gait, steps=1)
+    assert not result.failure
+    dominant = float(np.abs(result.eigenvalues).max())
+    assert abs(dominant - gait.metrics["delta"] ** 2) > 0.02
+
+
 def _exit_2(argv: list[str], capfd, *words: str) -> None:
     from planar_biped.cli import main
 
