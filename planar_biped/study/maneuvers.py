@@ -17,11 +17,27 @@ from pathlib import Path
 from planar_biped.errors import GaitFileError, OptimizationFailed
 from planar_biped.files import atomic_write_text
 from planar_biped.gait import Gait
+from planar_biped.gaits.optimize import EQUAL_COST
 from planar_biped.gaits.transition import optimize_transition
 from planar_biped.sequence import Sequence, load_sequence, save_sequence
 from planar_biped.study.executor import Executor
 
 MANEUVERS = (("walk_to_run", "walking", "running"), ("run_to_walk", "running", "walking"))
+SAME_OPTIMUM = 1e-8  # relative: two starts' cots this close reached the same optimum
+
+
+def endpoint_optima(gait: Gait) -> dict:
+    """How unique a maneuver's endpoint is: of its point's multi-start, the starts, those
+    within EQUAL_COST (relative) of the chosen cot, and whether they reached one optimum
+    (their cots within SAME_OPTIMUM: the maneuver cost then has no spread over equal-cost
+    optima) or distinct ones (``distinct``: a spread the sweep does not compute, since it
+    keeps one gait per point)."""
+    record = gait.solver.get("multi_start") or {}
+    best = gait.metrics["cot"]
+    cots = [c for c in record.get("start_cots", [best]) if c <= best * (1 + EQUAL_COST)]
+    spread = (max(cots) - min(cots)) / best if cots else 0.0
+    return {"starts": record.get("starts", 1), "equal_cost": len(cots),
+            "cot_spread": spread, "distinct": bool(spread > SAME_OPTIMUM)}  # fmt: skip
 
 
 def _finished(path: Path, source: Gait, target: Gait) -> Sequence | None:
@@ -86,7 +102,9 @@ def write_maneuvers(
     for direction, first, second in MANEUVERS:
         name = f"{direction}_{speed:.3f}.json"
         ends = {"source": (files or {}).get((first, speed)),
-                "target": (files or {}).get((second, speed))}  # fmt: skip
+                "target": (files or {}).get((second, speed)),
+                "endpoint_optima": {"source": endpoint_optima(gaits[(first, speed)]),
+                                    "target": endpoint_optima(gaits[(second, speed)])}}  # fmt: skip
         sequence = _finished(folder / name, gaits[(first, speed)], gaits[(second, speed)])
         if direction in pending:
             result = executor.result(pending[direction])

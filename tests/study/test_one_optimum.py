@@ -63,3 +63,20 @@ def test_the_maneuvers_name_their_endpoint_gait_files(tmp_path: Path) -> None:
     assert by["walk_to_run"]["source"] == "gaits/walking_2.000.json"
     assert by["walk_to_run"]["target"] == "gaits/running_2.000.json"
     assert by["run_to_walk"]["source"] == "gaits/running_2.000.json"
+
+
+def test_an_endpoint_says_whether_its_equal_cost_starts_are_one_optimum() -> None:
+    """Starts at one optimum (cots 1e-10 apart) are not distinct; two optima within the
+    equal-cost tolerance are, and a start beyond it does not count."""
+    from planar_biped.study.maneuvers import endpoint_optima
+
+    def gait(cots: list[float]):
+        record = {"starts": len(cots), "start_cots": cots}
+        return SimpleNamespace(metrics={"cot": min(cots)}, solver={"multi_start": record})
+
+    one = endpoint_optima(gait([0.1353, 0.1353 * (1 + 1e-10), 0.1400]))
+    assert (one["starts"], one["equal_cost"], one["distinct"]) == (3, 2, False)
+    two = endpoint_optima(gait([0.1353, 0.1353 * (1 + 0.5 * EQUAL_COST)]))
+    assert two["distinct"] and two["cot_spread"] == pytest.approx(0.5 * EQUAL_COST, rel=1e-6)
+    alone = endpoint_optima(SimpleNamespace(metrics={"cot": 0.14}, solver={}))
+    assert (alone["starts"], alone["equal_cost"], alone["distinct"]) == (1, 1, False)
