@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import ast
+import itertools
 import json
+import math
 import re
 import shutil
 import subprocess
@@ -34,11 +36,15 @@ ROOT = DOCS.parent
 @dataclass(frozen=True)
 class Study:
     """One command of the package and the files of its output folder that docs/ shows
-    (``{out}``: a fresh temporary folder; ``copies``: output name -> name in docs/)."""
+    (``{out}``: a fresh temporary folder; ``copies``: output path, relative to it and possibly
+    in a subfolder, -> name in docs/; ``optional``: the sources a finished run may lack, e.g.
+    a stage that solved no point: their copy in docs/ is removed, so that no page shows the
+    last run's file beside this run's JSON, and their blocks say "not computed yet")."""
 
     name: str
     command: list[str]
     copies: dict[str, str] = field(default_factory=dict)
+    optional: frozenset[str] = frozenset()
 
 
 def _same(*names: str) -> dict[str, str]:
@@ -73,8 +79,24 @@ STUDIES = [
     Study(
         "convergence",
         [*CONVERGENCE_COMMAND.replace("--out convergence", "--out {out}").split()],
-        _same(
-            "convergence.json", "claims.md", "convergence_transition.png", "convergence_curves.png"
+        {
+            **_same(
+                "convergence.json",
+                "claims.md",
+                "convergence_transition.png",
+                "convergence_curves.png",
+            ),
+            # the collocation sweep of its last stage (DIR/collocation/, a sweep folder)
+            "collocation/sweep.json": "collocation_sweep.json",
+            "collocation/table1.md": "collocation_table1.md",
+            "collocation/fig3a_cot_vs_speed.png": "collocation_fig3a.png",
+        },
+        optional=frozenset(
+            {
+                "collocation/sweep.json",
+                "collocation/table1.md",
+                "collocation/fig3a_cot_vs_speed.png",
+            }
         ),
     ),  # about an hour on two cores
     Study(
@@ -159,7 +181,12 @@ def _converged_sentence(doc: dict) -> str:
         + f" below degree {top})"
     )
     if limit.get("transition"):
-        text += f" and crosses at **{limit['transition']['speed']:.2f} m/s**"
+        t = limit["transition"]
+        text += (
+            f"; it crosses at **{t['speed']:.2f} m/s** (direct collocation, between"
+            f" {t['between'][0]:g} and {t['between'][1]:g} m/s; "
+            f"{_mesh_verdict(_Convergence(doc))})"
+        )
     elif limit.get("transition_reason"):
         text += f"; its crossing: {limit['transition_reason']}"
     return text + "."
@@ -589,6 +616,659 @@ def clearance_block() -> str:
     )
 
 
+# ---- docs/convergence.md: the questions, what the package stands behind, the collocation ---
+# limit; every number and every verdict from docs/convergence.json
+TRANSITION_AGREE = 0.05  # [m/s] the transition has converged when the top three degrees agree
+COT_STEP = 0.005  # the cot has converged when one more degree moves it less than this
+PARALLEL_WITHIN = 0.02  # the cost curves "stay within 2 % of each other" near the crossing
+SHARP_SHIFT = 0.1  # [m/s] a crossing that a sub-per-cent change of the cots moves this far
+DASH = "–"
+
+
+def _pct(x: float, fmt: str = ".1f") -> str:
+    return f"{100 * x:{fmt}} %"
+
+
+def _sci(x: float, digits: int = 1) -> str:
+    """252228 as "2.5e5" (the page's short scientific form)."""
+    mantissa, exponent = f"{x:.{digits}e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def _span(values: list[float], fmt: str, unit: str = "") -> str:
+    """``lo–hi unit`` as ``fmt`` shows them (the page's en dash), one value when they agree."""
+    lo, hi = format(min(values), fmt), format(max(values), fmt)
+    return (lo if lo == hi else f"{lo}{DASH}{hi}") + unit
+
+
+def _below(x: float) -> str:
+    """The smallest tenth of a per cent above ``x``: 0.0026 -> "0.3 %" ("less than 0.3 %")."""
+    return f"{math.floor(1000 * x + 1) / 10:.1f} %"
+
+
+def _gap(at_2: dict) -> float:
+    """How much cheaper running is than walking, 1 - running / walking cot."""
+    return 1 - at_2["running"]["cot"] / at_2["walking"]["cot"]
+
+
+def _t(setting: dict | None) -> float | None:
+    return setting["transition"]["speed"] if setting and setting["transition"] else None
+
+
+def _ts(setting: dict | None, fmt: str = ".3f") -> str:
+    speed = _t(setting)
+    return "none" if speed is None else format(speed, fmt)
+
+
+@dataclass
+class _Convergence:
+    """docs/convergence.json read for the page: the settings by kind, the collocation."""
+
+    doc: dict
+
+    def __post_init__(self) -> None:
+        from planar_biped.defaults import DEFAULT_DEGREE, FLIGHT_DEGREE
+
+        rows = self.doc["settings"]
+        self.paper, self.flight3 = DEFAULT_DEGREE, FLIGHT_DEGREE
+        plain = [r for r in rows if r["family"] in ("stance degree", "flight degree")]
+        self.stance = {r["degree"]: r for r in plain if r["flight_degree"] == FLIGHT_DEGREE}
+        self.flight = {r["flight_degree"]: r for r in plain if r["degree"] == DEFAULT_DEGREE}
+        self.top = max(self.stance)
+        self.rich = [d for d in sorted(self.stance) if d >= self.top - 3]
+        self.limit = self.doc.get("collocation") or {"at_2": {}, "reasons": {}}
+        self.variants = self.doc.get("collocation_variants") or {}
+        speeds = self.doc["speeds"]
+        self.step = min(b - a for a, b in itertools.pairwise(speeds))
+
+    def family(self, family: str, degree: int) -> dict | None:
+        return next(
+            (r for r in self.doc["settings"] if r["family"] == family and r["degree"] == degree),
+            None,
+        )
+
+    def transition_converged(self) -> bool:
+        last = [_t(self.stance[d]) for d in sorted(self.stance)[-3:]]
+        return None not in last and max(last) - min(last) <= TRANSITION_AGREE  # type: ignore
+
+    def cot_steps(self) -> dict[str, float]:
+        """Each gait's 2 m/s cot change from the second-highest stance degree to the top."""
+        top, below = self.stance[self.top]["at_2"], self.stance[self.top - 1]["at_2"]
+        return {g: 1 - top[g]["cot"] / below[g]["cot"] for g in ("walking", "running")}
+
+    def cot_converged(self) -> bool:
+        return max(abs(x) for x in self.cot_steps().values()) <= COT_STEP
+
+    def band(self, setting: dict) -> list[float]:
+        """The grid speeds around the crossing at which the cots stay within PARALLEL_WITHIN
+        of each other (the run of such speeds that holds the crossing's bracket)."""
+        walk, run = (dict(map(tuple, setting["curves"][g])) for g in ("walking", "running"))
+        both = sorted(set(walk) & set(run))
+        near = [abs(walk[v] - run[v]) / walk[v] <= PARALLEL_WITHIN for v in both]
+        lo, hi = setting["transition"]["between"]
+        runs: list[list[float]] = []
+        for v, ok in zip(both, near, strict=True):
+            if ok and runs and runs[-1][-1] == both[both.index(v) - 1]:
+                runs[-1].append(v)
+            elif ok:
+                runs.append([v])
+        held = [r for r in runs if any(abs(v - lo) < 1e-9 or abs(v - hi) < 1e-9 for v in r)]
+        return held[0] if held else []
+
+    def rate_change(self, degree: int) -> float:
+        """The largest change of a 2 m/s cot the torque rate bound makes at ``degree``."""
+        plain, rate = self.stance[degree]["at_2"], self.family("torque rate", degree)["at_2"]
+        return max(abs(rate[g]["cot"] / plain[g]["cot"] - 1) for g in rate)
+
+    def limit_mesh(self) -> tuple[float | None, int, int]:
+        """(the worst mesh change, points meeting the mesh rule, points) of the collocation
+        sweep's converged points (None when no change is recorded)."""
+        from planar_biped.collocation.optimize import MESH_TOLERANCE
+
+        changes = [c for pts in (self.limit.get("mesh_changes") or {}).values() for _, c in pts]
+        known = [c for c in changes if c is not None]
+        met = sum(c <= MESH_TOLERANCE for c in known)
+        return (max(known) if known else None), met, len(changes)
+
+    def limit_grid(self) -> list[float]:
+        return sorted({v for pts in (self.limit.get("curves") or {}).values() for v, _ in pts})
+
+
+def _mesh_verdict(c: _Convergence) -> str:
+    """The collocation sweep's mesh rule over its points, for a sentence."""
+    from planar_biped.collocation.optimize import MESH_TOLERANCE
+
+    worst, met, n = c.limit_mesh()
+    rule = _pct(MESH_TOLERANCE, "g")
+    if worst is None:
+        return "the mesh rule's change is not recorded" + (f" at its {n} points" if n else "")
+    every = "every point" if met == n else f"{met} of the {n} points"
+    return (
+        f"the mesh rule's worst change over the {n} points is {_pct(worst, '.2f')}, {every} "
+        f"within {rule}"
+    )
+
+
+def _limit_transition_text(c: _Convergence) -> str:
+    t = c.limit["transition"]
+    lo, hi = t["between"]
+    grid = c.limit_grid()
+    return (
+        f"**{t['speed']:.3f} m/s** by direct collocation (between {lo:g} and {hi:g} m/s of its "
+        f"{grid[0]:.1f}{DASH}{grid[-1]:.1f} m/s grid); {_mesh_verdict(c)}"
+    )
+
+
+def _rows(c: _Convergence) -> list[tuple[str, str, str]]:
+    """(question, answer, command) of the page's table."""
+    paper, top, f3 = c.paper, c.top, c.flight3
+    six, high = c.stance[paper], c.stance[top]
+    sweep = _json("sweep.json")
+    grid = sweep["speeds"]
+    rows = [
+        (
+            "What does the paper's model, at the paper's parametrization, predict?",
+            f"**{_ts(six)} m/s** (stance {paper} / flight {f3}); walking cot "
+            f"{six['at_2']['walking']['cot']:.4f}, running {six['at_2']['running']['cot']:.4f} at "
+            "2 m/s",
+            f"`planar-biped sweep` ({_ts(sweep)} m/s on its "
+            f"{grid[0]:g}{DASH}{grid[-1]:g} m/s grid"
+            + (" too" if _ts(sweep) == _ts(six) else "")
+            + f') or the row "stance {paper} / flight {f3}"',
+        )
+    ]
+    degrees = [d for d in sorted(c.stance) if d >= paper]
+    speeds = {d: _t(c.stance[d]) for d in degrees}
+    moves = "falls" if speeds[top] < speeds[paper] else "rises"
+    verdict = (f"**Yes, by degree {top}.**" if c.transition_converged()
+               else f"**No, not by degree {top}.**")  # fmt: skip
+    listing = ", ".join(f"{speeds[d]:.3f} ({d})" for d in degrees[1:-1])
+    rows.append(
+        (
+            "Does the transition converge as the stance degree grows?",
+            f"{verdict} It {moves} from {speeds[paper]:.3f} ({paper}) to {listing} and "
+            f"{speeds[top]:.3f} m/s ({top}); degrees {c.rich[0]}{DASH}{c.rich[-1]} give "
+            f"{_span([_t(c.stance[d]) for d in c.rich], '.2f')} m/s",
+            f'rows "stance {min(c.stance)} … {top} / flight {f3}"',
+        )
+    )
+    if c.limit.get("transition"):
+        rows.append(
+            (
+                "What is the parametrization-free transition?",
+                _limit_transition_text(c),
+                "`planar-biped convergence` (its collocation sweep, `convergence/collocation/`)",
+            )
+        )
+    steps = c.cot_steps()
+    lead = max(steps, key=lambda g: abs(steps[g]))
+    other = "running" if lead == "walking" else "walking"
+    done = c.cot_converged()
+    ends = {g: (six["at_2"][g]["cot"], high["at_2"][g]["cot"]) for g in steps}
+    rows.append(
+        (
+            "Does the cot converge?",
+            ("Yes" if done else "Not yet")
+            + f": the 2 m/s {lead} cot {'falls' if ends[lead][1] < ends[lead][0] else 'rises'} "
+            f"{ends[lead][0]:.4f} → {ends[lead][1]:.4f} from degree {paper} to {top}, "
+            f"{'only' if done else 'still'} {_pct(abs(steps[lead]))} from {top - 1} to {top}; "
+            f"{other} {ends[other][0]:.4f} → {ends[other][1]:.4f}",
+            "same rows",
+        )
+    )
+    fmax = max(c.flight)
+    run = {f: c.flight[f]["at_2"]["running"] for f in c.flight}
+    step = abs(1 - run[fmax]["cot"] / run[fmax - 1]["cot"])
+    shift = abs(_t(c.flight[fmax]) - _t(c.flight[f3]))
+    little = step <= COT_STEP and shift < abs(speeds[top] - speeds[paper])
+    rate = max(m["torque_rate_max"] for m in run.values())
+    price = (f", at the price of flight torque rates up to {_sci(rate)} N m/s"
+             if rate > run[f3]["torque_rate_max"] else "")  # fmt: skip
+    rows.append(
+        (
+            "Does the flight degree matter?",
+            f"{'Little' if little else 'Yes'}: flight {f3} → {fmax} moves the transition "
+            f"{_ts(c.flight[f3])} → {_ts(c.flight[fmax])} m/s and the running cot "
+            f"{run[f3]['cot']:.4f} → {run[fmax]['cot']:.4f} ({_pct(step)} from {fmax - 1} to "
+            f"{fmax}){price}",
+            f'rows "stance {paper} / flight {f3} … {fmax}"',
+        )
+    )
+    rows.append(_braking_row(c))
+    rows += _three_ways(c)
+    return rows
+
+
+def _braking_row(c: _Convergence) -> tuple[str, str, str]:
+    from planar_biped.study.convergence import ACTUATOR_RATE
+
+    six, high = c.stance[c.paper]["at_2"], c.stance[c.top]["at_2"]
+    less = all(high[g]["w_brake"] < six[g]["w_brake"] for g in ("walking", "running"))
+    text = (
+        (
+            "**No.** The larger degrees brake *less*"
+            if less
+            else "**Possibly.** The larger degrees do not all brake less"
+        )
+        + f": walking w_brake {six['walking']['w_brake']:.4f} ({c.paper}) → "
+        f"{high['walking']['w_brake']:.4f} ({c.top}), hard braking "
+        f"{_pct(six['walking']['hard_braking_share'])} → "
+        f"{_pct(high['walking']['hard_braking_share'])} of the step; running "
+        f"{six['running']['w_brake']:.4f} → {high['running']['w_brake']:.4f}."
+    )
+    free, bounded = c.limit["at_2"], (c.variants.get("torque rate") or {}).get("at_2", {})
+    from planar_biped.collocation.optimize import MESH_TOLERANCE
+
+    for gait in (g for g in ("walking", "running") if g in free and g in bounded):
+        a, b = bounded[gait]["cot"], free[gait]["cot"]
+        keeps = abs(a / b - 1) <= MESH_TOLERANCE
+        text += (
+            f" The {gait} collocation "
+            + ("keeps its cot" if keeps else f"pays {_pct(a / b - 1, '.2f')} more")
+            + f" ({a:.4f} against {b:.4f}) under a {_sci(ACTUATOR_RATE, 0)} N m/s torque rate "
+            "bound"
+        )
+    return (
+        f"Is the gain beyond degree {c.paper} bought with braking or torque spikes?",
+        text,
+        "columns w_brake, hard braking; the collocation section",
+    )
+
+
+def _three_ways(c: _Convergence) -> list[tuple[str, str, str]]:
+    """The rows (a), (b), (c): the transition with the URDF's limits, with a torque rate
+    bound, with braking charged, at the paper's degree and the top one."""
+    paper, top = c.paper, c.top
+    rate6, rate12 = c.family("torque rate", paper), c.family("torque rate", top)
+    brake6, brake12 = c.family("braking cost", paper), c.family("braking cost", top)
+    bound = rate6["max_torque_rate"]
+    six = c.stance[paper]["at_2"]
+    rates = [six[g]["torque_rate_max"] for g in ("walking", "running")]
+    keep = "keep" if max(rates) <= bound else "exceed"
+    k = brake12["braking_cost"]
+    counts = "the cost counts \\|P\\|" if k == 1 else f"the cost adds {k:g} max(−P, 0)"
+    bottom = _t(brake12) is not None and _t(brake12) - c.doc["speeds"][0] <= c.step + 1e-9
+    charged = {g: m["cot"] + k * m["w_brake"] for g, m in brake12["at_2"].items()}
+    gap = 1 - charged["running"] / charged["walking"]
+    return [
+        (
+            "(a) The transition with the URDF's limits only",
+            f"{_ts(c.stance[paper])} m/s at degree {paper}, {_ts(c.stance[top])} m/s at degree "
+            f"{top}",
+            '"The transition three ways"',
+        ),
+        (
+            f"(b) With a real actuator's torque rate bound, {_sci(bound, 0)} N m/s",
+            f"{_ts(rate6)} m/s at degree {paper} (its optima {keep} the bound: "
+            f"{_sci(rates[0], 2)} and {_sci(rates[1], 2)} N m/s), **{_ts(rate12)} m/s** at "
+            f"degree {top}, whose 2 m/s cots change by less than {_below(c.rate_change(top))}",
+            "same",
+        ),
+        (
+            f"(c) With braking charged as driving (k = {k:g}: {counts})",
+            f"{_ts(brake6)} m/s at degree {paper}; **{_ts(brake12)} m/s** at degree {top}"
+            + (", near the bottom of the grid" if bottom else "")
+            + f": with braking charged, degree-{top} running is {_pct(abs(gap), '.0f')} "
+            f"{'cheaper' if gap > 0 else 'dearer'} than walking at 2 m/s (charged cots "
+            f"{charged['walking']:.4f} and {charged['running']:.4f})",
+            "same",
+        ),
+    ]
+
+
+def questions_block() -> str:
+    """docs/convergence.md's table "Which number answers which question"."""
+    c = _Convergence(_json("convergence.json"))
+    lines = ["| question | answer (from the tables below) | command |", "| --- | --- | --- |"]
+    lines += [f"| {q} | {a} | {cmd} |" for q, a, cmd in _rows(c)]
+    return "\n".join(lines) + "\n"
+
+
+def _limit_crossing_state(c: _Convergence) -> str:
+    """What the collocation says of the crossing, for the end of a sentence."""
+    reason = c.limit.get("transition_reason") or ""
+    if reason.startswith("not finished") or not reason:
+        return "has no crossing yet"
+    return f"has no crossing on its grid ({reason})"
+
+
+def standing_block() -> str:
+    """docs/convergence.md's "What the package stands behind, and why"."""
+    c = _Convergence(_json("convergence.json"))
+    paper, top = c.paper, c.top
+    six, high = c.stance[paper], c.stance[top]
+    bands = {d: c.band(c.stance[d]) for d in c.rich}
+    every = [v for b in bands.values() for v in b]
+    shift = abs(_t(c.family("torque rate", top)) - _t(high))
+    change = c.rate_change(top)
+    rich = [_t(c.stance[d]) for d in c.rich]
+    if shift >= SHARP_SHIFT and change < 0.01:
+        text = (
+            "The robust finding is that **the walk-to-run transition speed is not a sharp "
+            "prediction of this model.** Near the crossing the two cost curves are almost "
+            f"parallel: at degrees {c.rich[0]}{DASH}{c.rich[-1]} the walking and running cots at "
+            f"2 m/s differ by {_span([_gap(c.stance[d]['at_2']) * 100 for d in c.rich], '.0f')} "
+            f"%, but they stay within {_pct(PARALLEL_WITHIN, 'g')} of each other over a band of "
+            f"{_span([max(b) - min(b) for b in bands.values()], '.1f')} m/s around the crossing "
+            f"({_span(every, '.1f')} m/s; at degree {paper} the band is "
+            f"{_span(c.band(six), '.1f')} m/s), so a change of the parametrization or of the "
+            "cost that moves either cot by a fraction of a per cent moves the crossing by "
+            f"tenths of a m/s (the torque rate bound at degree {top} changes the 2 m/s cots by "
+            f"under {_below(change)} and the crossing by {shift:.2f} m/s)."
+        )
+    else:
+        text = (
+            "The walk-to-run transition speed of this model does not hinge on the details: the "
+            f"torque rate bound at degree {top} changes the 2 m/s cots by under "
+            f"{_below(change)} and the crossing by {shift:.2f} m/s."
+        )
+    text += (
+        f" The number to quote for the paper's problem is **{_ts(six, '.2f')} m/s at the "
+        "paper's parametrization** (reproducible, and the one the paper's "
+        f"{c.doc['paper_transition']:.2f} m/s is to be compared with). The larger Bézier "
+        f"parametrizations put it {'lower' if max(rich) < _t(six) else 'elsewhere'}, "
+        f"**{_span(rich, '.2f')} m/s for stance degrees {c.rich[0]}{DASH}{c.rich[-1]}** "
+        f"({_ts(c.family('torque rate', top), '.2f')} m/s at degree {top} with an actuator's "
+        "torque rate bound)"
+    )
+    limit, at_2 = c.limit, c.limit["at_2"]
+    gap = _gap(at_2) if {"walking", "running"} <= set(at_2) else None
+    gap_text = "" if gap is None else (
+        f"puts running {'only ' if gap < _gap(high['at_2']) else ''}{_pct(gap)} below walking "
+        f"at 2 m/s (degree {top}: {_pct(_gap(high['at_2']))})"
+    )  # fmt: skip
+    if limit.get("transition"):
+        worst, met, n = c.limit_mesh()
+        t = limit["transition"]
+        sure = worst is not None and met == n
+        text += (
+            ". The collocation limit, which bounds every degree, gives the parametrization-free "
+            f"{'number' if sure else 'estimate'}: **{t['speed']:.2f} m/s** (between "
+            f"{t['between'][0]:g} and {t['between'][1]:g} m/s; {_mesh_verdict(c)}"
+            + (", so it is converged in the mesh)" if sure else ", so it is an estimate)")
+            + (f", and {gap_text}" if gap_text else "")
+            + "."
+        )
+    else:
+        unconverged = not (c.transition_converged() and c.cot_converged())
+        text += (
+            (", but that is not a converged, parametrization-free value: " if unconverged else "; ")
+            + (
+                "the Bézier cot still falls at degree " + str(top) + ", and "
+                if not c.cot_converged()
+                else ""
+            )
+            + "the collocation limit, which bounds every degree, "
+            + (gap_text + " and " if gap_text else "")
+            + _limit_crossing_state(c)
+            + "."
+        )
+    ordered = [d for d in sorted(c.stance) if _gap(c.stance[d]["at_2"]) > 0]
+    start = next(
+        (d for d in sorted(c.stance) if all(e in ordered for e in c.stance if e >= d)), None
+    )
+    if start is not None:
+        text += (
+            f" What holds at every degree from {start} up"
+            + (" and in the collocation" if gap is not None and gap > 0 else "")
+            + " is the ordering at 2 m/s: running is cheaper than walking there."
+        )
+    return _wrap(text)
+
+
+def _mesh_clause(change: float | None) -> str:
+    """What one gait's mesh rule says, between its cot and the comparison that follows."""
+    from planar_biped.collocation.optimize import MESH_TOLERANCE
+
+    if change is None:
+        return " (its mesh change N → 2N is not recorded in convergence.json),"
+    if change <= MESH_TOLERANCE:
+        agree = "exactly" if change == 0 else f"to 1e{math.ceil(math.log10(change))}"
+        return f" (mesh rule met: the cot at N and 2N intervals agree {agree}),"
+    return (
+        f", its mesh rule *not* met (N and 2N differ by {_pct(change, '.2f')}), so this is an "
+        f"estimate to {_pct(change)},"
+    )
+
+
+def _bullet(text: str) -> str:
+    """One list item wrapped as the page wraps its prose, its lines indented under it."""
+    return (
+        "\n".join(
+            "  " + line if k else "- " + line for k, line in enumerate(_wrap(text).splitlines())
+        )
+        + "\n"
+    )
+
+
+def _unfinished(c: _Convergence) -> list[str]:
+    """What of the collocation stage did not finish, as noun phrases."""
+    from planar_biped.study.convergence_limit import LIMIT_SPEEDS
+
+    out = []
+    if not c.limit.get("transition") and (c.limit.get("transition_reason") or "").startswith(
+        "not finished"
+    ):
+        solved = sum(len(p) for p in (c.limit.get("curves") or {}).values()) or len(c.limit["at_2"])
+        out.append(
+            f"the collocation's own crossing ({2 * len(LIMIT_SPEEDS) - solved} more solves, "
+            "minutes each)"
+        )
+    missing: dict[str, list[str]] = {}
+    for family, variant in c.variants.items():
+        for gait in ("walking", "running"):
+            if gait not in variant["at_2"]:
+                missing.setdefault(gait, []).append(family)
+    for gait, families in missing.items():
+        out.append(
+            f"the {gait} variants" if len(families) == len(c.variants)
+            else f"the {gait} {' and '.join(families)} variant"
+        )  # fmt: skip
+    return out
+
+
+def limit_block() -> str:
+    """docs/convergence.md's "The collocation limit": what the free optima cost and how, from
+    docs/convergence.json's collocation entries beside the Bézier degrees'."""
+    from planar_biped.collocation.optimize import MESH_TOLERANCE
+    from planar_biped.model.robot import RobotSpec
+    from planar_biped.study.convergence import ACTUATOR_RATE, BRAKING_COST
+
+    c = _Convergence(_json("convergence.json"))
+    top, paper = c.top, c.paper
+    at_2, high = c.limit["at_2"], c.stance[top]["at_2"]
+    gaits = [g for g in ("walking", "running") if g in at_2]
+    both = "both gaits" if len(gaits) == 2 else " and ".join(gaits) or "no gait"
+    stopped = (c.limit.get("transition_reason") or "").startswith("not finished")
+    if c.limit.get("curves"):
+        from planar_biped.study.convergence_limit import LIMIT_SPEEDS
+
+        grid = c.limit_grid()
+        solved = sum(len(p) for p in c.limit["curves"].values())
+        intro = (
+            f"It solved {solved} of the {2 * len(LIMIT_SPEEDS)} points of its collocation "
+            f"sweep (`convergence/collocation/`, {grid[0]:.1f}{DASH}{grid[-1]:.1f} m/s)"
+            + (" before this run was stopped for time" if stopped else "")
+            + "; the lines above, the figure and the table below summarize its gait files "
+            "(`convergence/collocation/gaits/walking_2.000.json`, ...) by "
+            "`planar_biped.study.convergence_limit.collocation_limit`:"
+        )
+    else:
+        intro = (
+            f"It solved {both} at 2 m/s"
+            + (" before this run was stopped for time" if stopped else "")
+            + "; the lines above and the figure summarize their files "
+            "(`convergence/collocation*/walking_2.000.json`, ...) by "
+            "`planar_biped.study.convergence_limit.collocation_limit` with `crossing=False`:"
+        )
+    out = [_wrap(
+        "A direct collocation in time with free torques (`planar_biped.collocation`, the "
+        "command's last stage, after the sweeps) contains every Bézier degree, so its cot "
+        "bounds them all from below. " + intro
+    ), ""]  # fmt: skip
+    paper_cot = c.stance[paper]["at_2"]
+    for k, gait in enumerate(gaits):
+        m = at_2[gait]
+        text = (
+            f"{gait} costs **{m['cot']:.4f}**{_mesh_clause(m.get('mesh_change'))} "
+            f"{_pct(1 - m['cot'] / high[gait]['cot'], '.0f')} below degree {top}'s "
+            f"{high[gait]['cot']:.4f}"
+        )
+        if k == 0:
+            text += (
+                f" and {_pct(1 - m['cot'] / paper_cot[gait]['cot'], '.0f')} below the paper's "
+                "parametrization"
+            )
+        out.append(_bullet(text + (";" if k < len(gaits) - 1 else ".")))
+    for gait in (g for g in ("walking", "running") if g not in at_2):
+        out.append(_bullet(f"{gait}: not solved ({c.limit['reasons'].get(gait, '')})."))
+    if gaits:
+        out += ["", _spikes(c, RobotSpec.of(c.doc["robot"]).load().effort_limits,
+                            ACTUATOR_RATE, BRAKING_COST, MESH_TOLERANCE)]  # fmt: skip
+    return "".join(line if line else "\n" for line in out)
+
+
+def _spikes(c: _Convergence, efforts, bound: float, k: float, tolerance: float) -> str:
+    """The paragraph on the free optima's torque spikes, their braking and the variants."""
+    top, paper = c.top, c.paper
+    at_2, high = c.limit["at_2"], c.stance[top]["at_2"]
+    gaits = [g for g in ("walking", "running") if g in at_2]
+    effort = max(e for e in efforts if math.isfinite(e))
+    peaks = [at_2[g]["u_max"] for g in gaits]
+    rates = [at_2[g]["torque_rate_max"] for g in gaits]
+    both = "Both free optima" if len(gaits) == 2 else f"The free {gaits[0]} optimum"
+    times = sorted(r / bound for r in rates)
+    factor = _span([5 * math.floor(times[0] / 5), 5 * math.ceil(times[-1] / 5)], ".0f")
+    at_limit = min(peaks) >= 0.99 * effort
+    text = (
+        f"{both} {'drive a joint to' if at_limit else 'stay below'} the URDF's effort limit "
+        f"(peak torque {' and '.join(f'{u:.1f}' for u in peaks)} N m) with torque rates of "
+        f"{' and '.join(_sci(r) for r in rates)} N m/s, {factor} times the {_sci(bound, 0)} "
+        f"N m/s of a real actuator (degree {top}: "
+        f"{' and '.join(format(high[g]['u_max'], '.0f') for g in gaits)} N m, "
+        f"{' and '.join(_sci(high[g]['torque_rate_max']) for g in gaits)} N m/s)."
+    )
+    rate = (c.variants.get("torque rate") or {}).get("at_2", {})
+    same = True
+    for gait in (g for g in gaits if g in rate):
+        v, free = rate[gait], at_2[gait]["cot"]
+        change = abs(v["cot"] / free - 1)
+        same = same and change <= tolerance
+        text += (
+            (
+                " **The gain is not bought with those spikes:**"
+                if change <= tolerance
+                else " **Part of the gain is bought with those spikes:**"
+            )
+            + f" the {gait} collocation with the torque rate bounded by {_sci(bound, 0)} N m/s "
+            f"costs {v['cot']:.4f}, "
+            + (
+                "the same as the free one within its mesh rule"
+                if change <= tolerance
+                else "more than the free one"
+            )
+            + f" ({_pct(change, '.2f')}; rate {_sci(v['torque_rate_max'])} N m/s, peak "
+            f"{v['u_max']:.0f} N m)"
+            + (
+                ", so the spikes are one of many equally cheap ways through a flat optimum."
+                if change <= tolerance
+                else "."
+            )
+        )
+    less = all(at_2[g]["w_brake"] < high[g]["w_brake"] for g in gaits)
+    text += (
+        (
+            " Nor is it bought with braking that eq. 6 leaves free: the free optima's w_brake ("
+            if less
+            else " The free optima's w_brake ("
+        )
+        + ", ".join(f"{at_2[g]['w_brake']:.4f} {g}" for g in gaits)
+        + f") is {'below' if less else 'not all below'} the Bézier gaits' (degree {top}: "
+        + ", ".join(f"{high[g]['w_brake']:.4f}" for g in gaits)
+        + ")."
+    )
+    if len(gaits) == 2:
+        gap, gap12, gap6 = _gap(at_2), _gap(high), _gap(c.stance[paper]["at_2"])
+        text += (
+            f" With free torques running is {'only ' if gap < min(gap12, gap6) else ''}"
+            f"{_pct(abs(gap))} {'cheaper' if gap > 0 else 'dearer'} than walking at 2 m/s "
+            f"(degree {top}: {_pct(gap12)}, degree {paper}: {_pct(gap6)})"
+        )
+        t = c.limit.get("transition")
+        if t:
+            below = t["speed"] < _t(c.stance[top])
+            text += (
+                f"; its own crossing is at {t['speed']:.2f} m/s, "
+                f"{'below' if below else 'above'} degree {top}'s {_ts(c.stance[top])}."
+            )
+        elif gap < gap12 and _t(c.stance[top]) < _t(c.stance[paper]):
+            text += (
+                ", so the Bézier family's falling transition is not evidence that the "
+                "parametrization-free crossing lies lower still."
+            )
+        else:
+            text += "."
+    brake = (c.variants.get("braking cost") or {}).get("at_2", {})
+    bezier = c.family("braking cost", top)
+    for gait in (g for g in gaits if g in brake):
+        m = brake[gait]
+        change = m.get("mesh_change")
+        mesh = ("" if change is None
+                else "mesh rule met; " if change <= tolerance
+                else f"mesh rule not met, {_pct(change, '.2f')}; ")  # fmt: skip
+        spiky = m["torque_rate_max"] > 10 * bound
+        text += (
+            f" With braking charged (k = {k:g}) the {gait} collocation costs {m['cot']:.4f} "
+            f"by eq. 6 and {m['cot'] + k * m['w_brake']:.4f} charged ({mesh}Bézier degree "
+            f"{top} with k = {k:g}: "
+            f"{bezier['at_2'][gait]['cot'] + k * bezier['at_2'][gait]['w_brake']:.4f} charged)"
+            + (
+                ", its torque still at the effort limit"
+                if m["u_max"] >= 0.99 * effort
+                else ", its torque below the effort limit"
+            )
+            + f" with rates of {_sci(m['torque_rate_max'])} N m/s"
+            + (
+                ": charging braking energy does not remove the spikes; the rate bound does"
+                + (", at no cost." if same else ".")
+                if spiky
+                else "."
+            )
+        )
+    todo = _unfinished(c)
+    if todo:
+        said = " and ".join(todo)
+        text += (
+            f" {said[0].upper()}{said[1:]} did not finish in this run; the command computes "
+            f"{'them' if len(todo) > 1 or todo[0].endswith('variants') else 'it'} when run "
+            "again over the same folder."
+        )
+    return _wrap(text)
+
+
+def collocation_table1_block() -> str:
+    """The collocation sweep's Table 1 (docs/collocation_table1.md, a copy of the convergence
+    study's ``collocation/table1.md``) and its Fig. 3a when those files are there."""
+    table, figure = DOCS / "collocation_table1.md", DOCS / "collocation_fig3a.png"
+    if not table.is_file():
+        return (
+            "The collocation sweep's Table 1 (`convergence/collocation/table1.md`): not "
+            "computed yet.\n"
+        )
+    lines = table.read_text(encoding="utf-8").splitlines()
+    title = lines[0].lstrip("# ").replace("Table 1: walking", "walking")
+    start = next(k for k, line in enumerate(lines) if line.startswith("|"))
+    sweep = (", its summary [collocation_sweep.json](collocation_sweep.json)"
+             if (DOCS / "collocation_sweep.json").is_file() else "")  # fmt: skip
+    intro = (
+        f"The collocation sweep's Table 1, {title} (`convergence/collocation/table1.md`{sweep}):"
+    )
+    out = [_wrap(intro).rstrip("\n"), "", *lines[start:]]
+    if figure.is_file():
+        out += ["", "![Fig. 3a by direct collocation (free torques)](collocation_fig3a.png)"]
+    return "\n".join(out) + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "table1": table1_block,
     "headline": headline_block,
@@ -600,6 +1280,10 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "calibration": calibration_block,
     "clearance": clearance_block,
     "table1-intro": table1_intro_block,
+    "convergence-questions": questions_block,
+    "convergence-standing": standing_block,
+    "convergence-limit": limit_block,
+    "collocation_table1": collocation_table1_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
@@ -646,7 +1330,20 @@ def run_study(study: Study) -> None:
         print("$", " ".join(command), flush=True)
         subprocess.run(command, check=True, cwd=ROOT)
         for source, target in study.copies.items():
-            shutil.copyfile(out / source, DOCS / target)
+            copy_output(out, source, DOCS / target, optional=source in study.optional)
+
+
+def copy_output(out: Path, source: str, target: Path, optional: bool = False) -> None:
+    """Copy ``out/source`` (a path relative to the output folder, "collocation/table1.md")
+    to ``target``; an optional source that the run did not write removes ``target``."""
+    path = out.joinpath(*source.split("/"))
+    if not path.is_file() and optional:
+        if target.exists():
+            target.unlink()
+            print(f"removed {target.relative_to(ROOT)}: this run wrote no {source}")
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(path, target)
 
 
 def main(argv: list[str] | None = None) -> int:
