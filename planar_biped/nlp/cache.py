@@ -48,6 +48,7 @@ CFLAGS = ("-shared", "-fPIC", "-O0")
 TIMEOUT = 300.0  # [s] a compiler process may run (PLANAR_BIPED_COMPILE_TIMEOUT)
 STALE = 86400.0  # [s] after which a build folder is removed whoever made it
 BUILD_PREFIX = ".build-"
+STOP_WAIT = 5.0  # [s] stopped builders are given to end before they are killed
 
 
 class Unusable(Exception):
@@ -247,17 +248,54 @@ class Build:
 
     def stop(self) -> None:
         """End the builder (it ends its compilers) and remove the folder."""
-        _release(self)
-        if self.process is not None and self.process.poll() is None:
+        _stop([self])
+
+
+def _stop(builds: list[Build]) -> None:
+    """SIGTERM to every builder at once (each kills its compilers, removes its folder and
+    exits, in a fraction of a second), waited for together at most :data:`STOP_WAIT`; a
+    builder still there then is killed with its whole session (its compilers: no orphan).
+    Each stopped build's folder is removed. (One by one, 20 s each before the kill, the
+    stops of a worker's three builds could take a minute.)"""
+    running = []
+    for build in builds:
+        _release(build)
+        if build.process is not None and build.process.poll() is None:
             with contextlib.suppress(OSError):
-                os.killpg(self.process.pid, signal.SIGTERM)
-            try:
-                self.process.wait(20.0)
-            except subprocess.TimeoutExpired:
-                with contextlib.suppress(OSError):
-                    os.killpg(self.process.pid, signal.SIGKILL)
-                self.process.wait()
-        shutil.rmtree(self.folder, ignore_errors=True)
+                os.killpg(build.process.pid, signal.SIGTERM)
+            running.append(build)
+    deadline = time.monotonic() + STOP_WAIT
+    for build in running:
+        if not _ended(build.process, deadline):
+            _kill_session(build.process.pid)
+            _ended(build.process, time.monotonic() + 1.0)
+    for build in builds:
+        shutil.rmtree(build.folder, ignore_errors=True)
+
+
+def _ended(process: subprocess.Popen, deadline: float) -> bool:
+    """``process`` has ended, waited for until ``deadline`` (polled: a stop run by a signal
+    handler that interrupted a ``poll`` of the same process must not wait for its lock)."""
+    while process.poll() is None:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+def _kill_session(sid: int) -> None:
+    """SIGKILL to every process of session ``sid``: a builder and its compilers (each leads a
+    process group of its own); found in /proc on Linux, elsewhere the builder's group only."""
+    with contextlib.suppress(OSError):
+        os.killpg(sid, signal.SIGKILL)
+    try:
+        pids = [int(name) for name in os.listdir("/proc") if name.isdigit()]
+    except OSError:
+        return
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            if os.getsid(pid) == sid:
+                os.kill(pid, signal.SIGKILL)
 
 
 _LIVE: set[Build] = set()
@@ -273,8 +311,7 @@ def _cpus() -> int:
 
 def stop_all() -> None:
     """End every running build of this process."""
-    for build in list(_LIVE):
-        build.stop()
+    _stop(list(_LIVE))
 
 
 def _terminate(signum: int, _frame) -> None:

@@ -13,6 +13,7 @@ of the study leaves no worker behind.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import ctypes
 import dataclasses
 import functools
@@ -30,9 +31,11 @@ from planar_biped.errors import BadInput, OptimizationFailed, PlanarBipedError
 from planar_biped.gait import Gait
 from planar_biped.gaits.optimize import best_of_starts, optimize_gait, optimize_start
 from planar_biped.model.robot import RobotSpec
+from planar_biped.nlp import cache
 
 CONNECT_TIMEOUT = 10.0  # [s] for a Dask scheduler to answer
 PARENT_POLL = 0.5  # [s] how often a worker checks that the study is still alive
+STOP_WAIT = 5.0  # [s] the stopped workers are given to end (with their builds) together
 PR_SET_PDEATHSIG = 1  # Linux prctl option: a signal sent to this process when its parent dies
 
 
@@ -255,14 +258,29 @@ class Executor:
         """Release the workers; ``stop``: end running tasks at once (Ctrl-C, SIGTERM)."""
         if self._pool is not None:
             workers = list((getattr(self._pool, "_processes", None) or {}).values())
+            results = getattr(self._pool, "_result_queue", None)
             self._pool.shutdown(wait=False, cancel_futures=True)
             if stop:
                 for process in workers:  # the study's own worker processes
                     _stop(process)
+                deadline = time.monotonic() + STOP_WAIT
                 for process in workers:
-                    process.join(5.0)
+                    process.join(max(0.0, deadline - time.monotonic()))
+                _close_writer(results)
         if self._client is not None:
             self._client.close()
+
+
+def _close_writer(results) -> None:
+    """This process's writing end of the pool's result pipe closed, once its workers are
+    stopped. A worker stopped while it sent a result (a gait is 200 kB, the pipe holds 64)
+    leaves half a message, and the pool's thread waits for the rest for ever (and the
+    interpreter's exit with it: a sweep given SIGTERM as its first results came did not
+    end); with no writer left it reads the pipe's end instead, and ends."""
+    writer = getattr(results, "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(OSError):
+            writer.close()
 
 
 def _stop(process) -> None:
@@ -303,6 +321,7 @@ class Interrupts:
 
     def _raise(self, signum: int, _frame) -> None:
         self.signum = signum
+        cache.INTERRUPTED.append(signum)  # this process's kernel builds end with it, too
         self.check()
 
     def check(self) -> None:

@@ -275,6 +275,33 @@ def test_sigterm_during_the_first_compile_leaves_nothing(tmp_path: Path) -> None
     assert builds(tmp_path / "cache") == []
 
 
+def test_builders_that_do_not_answer_a_stop_are_killed_with_their_compilers(
+    folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Three builds whose builders do not answer SIGTERM (stopped here with SIGSTOP, as a
+    starved or hung one): :func:`cache.stop_all` ends them in seconds together, not 20 s
+    each, and their compilers with them (each leads a group of its own: they outlived the
+    builder's kill), and removes their folders."""
+    slow = script(tmp_path / "slowcc", f"sleep 60 # {tmp_path}")
+    monkeypatch.setenv("CC", slow)
+    kernels = [tiny(40 + i) for i in range(3)]
+    started = [cache.Build([(k.functions, compiled.library_stem(k.value))]) for k in kernels]
+    try:
+        until(lambda: all(any(b.folder.glob("*/*.log")) for b in started))
+        until(lambda: len(running(slow)) >= 3)
+        for build in started:
+            os.kill(build.process.pid, signal.SIGSTOP)
+        begin = time.monotonic()
+        cache.stop_all()
+        assert time.monotonic() - begin < cache.STOP_WAIT + 3.0
+    finally:
+        for build in started:
+            if build.process.poll() is None:
+                os.killpg(build.process.pid, signal.SIGKILL)
+    until(lambda: not running(slow), 5.0)
+    assert builds(folder) == []
+
+
 def test_a_build_ends_with_its_killed_parent(tmp_path: Path) -> None:
     """SIGKILL to a process whose build runs in the background: its builder notices, kills
     its compilers and removes its folder."""
