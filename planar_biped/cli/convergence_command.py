@@ -43,6 +43,12 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
         "--no-variants", action="store_true", help="skip the torque rate and braking variants"
     )
     p.add_argument("--no-collocation", action="store_true", help="skip the collocation limit")
+    p.add_argument(
+        "--collocation-speeds",
+        default="1.0:2.4:0.2",
+        help="speeds [m/s] of the collocation limit's crossing, start:stop:step or a list "
+        "(2 m/s always among them; %(default)s)",
+    )
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
     options.cp_option(p)
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (%(default)s)")
@@ -70,6 +76,7 @@ def convergence(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         settings=settings,
         collocation=not args.no_collocation,
+        collocation_speeds=tuple(parse_speeds(args.collocation_speeds)),
         progress=bar.line,
     )
     bar.close()

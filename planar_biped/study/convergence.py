@@ -152,10 +152,13 @@ def run_convergence(
     starts: int = SWEEP_STARTS,
     settings: list[Setting] | None = None,
     collocation: bool = True,
+    collocation_speeds: tuple[float, ...] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> dict:
     """Run (or resume) every setting's sweep into ``directory``/<setting>/, the collocation
-    limit beside them, and write convergence.json and the figures; returns the document."""
+    limit beside them (its crossing at ``collocation_speeds`` [m/s], default
+    :data:`~planar_biped.study.convergence_limit.LIMIT_SPEEDS`), and write convergence.json
+    and the figures; returns the document."""
     out = Path(directory)
     speeds = speeds or parse_speeds(DEFAULT_CONVERGENCE_SPEEDS)
     say = progress or (lambda _line: None)
@@ -174,10 +177,11 @@ def run_convergence(
 
     write_claims(out, doc, robot, "planar-biped convergence")
     if collocation:
-        from planar_biped.study.convergence_limit import collocation_limit
+        from planar_biped.study.convergence_limit import LIMIT_SPEEDS, collocation_limit
 
-        doc["collocation"] = collocation_limit(out / "collocation", robot, c_P, say,
-                                               jobs=jobs, scheduler=scheduler)  # fmt: skip
+        doc["collocation"] = collocation_limit(
+            out / "collocation", robot, c_P, say, jobs=jobs, scheduler=scheduler,
+            speeds=tuple(collocation_speeds or LIMIT_SPEEDS))  # fmt: skip
         write_convergence(out, doc)
         doc["collocation_variants"] = {}
         for family, change in (("torque rate", {"max_torque_rate": ACTUATOR_RATE}),

@@ -5,8 +5,8 @@ optimize_collocation`) contains every Bézier degree, so its optimum bounds them
 The limit is a collocation sweep (:func:`~planar_biped.study.collocation_sweep.
 run_collocation_sweep`) into ``DIR/collocation/``: its converged gait files are reused when the
 study is run again, a point that does not solve is recorded with its one-line reason, never as
-a limit. With ``crossing`` it runs at :data:`LIMIT_SPEEDS` (the parametrization-free
-transition), else at 2 m/s only (the variants' cot).
+a limit. With ``crossing`` it runs at the given speeds (default :data:`LIMIT_SPEEDS`: the
+parametrization-free transition), else at 2 m/s only (the variants' cot).
 """
 
 from __future__ import annotations
@@ -20,8 +20,7 @@ from planar_biped.paper import PAPER_SPEED
 from planar_biped.study.braking import braking_of
 from planar_biped.study.collocation_sweep import run_collocation_sweep
 
-# [m/s] of the collocation's crossing: it lies below degree 12's 1.23 m/s
-LIMIT_SPEEDS = (1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4)
+LIMIT_SPEEDS = (1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4)  # [m/s] default of the crossing
 
 
 def collocation_limit(
@@ -33,11 +32,13 @@ def collocation_limit(
     crossing: bool = True,
     jobs: int = 1,
     scheduler: str | None = None,
+    speeds: tuple[float, ...] = LIMIT_SPEEDS,
 ) -> dict:
     """{at_2: {gait: {cot, u_max, braking ...}}, reasons, transition, transition_reason,
     curves} of the collocation at ``settings`` (its torque rate bound and braking cost), on
-    ``jobs`` workers or a Dask ``scheduler``; the transition only with ``crossing``."""
-    speeds = list(LIMIT_SPEEDS) if crossing else [PAPER_SPEED]
+    ``jobs`` workers or a Dask ``scheduler``; the transition only with ``crossing``, over
+    ``speeds`` [m/s] (2 m/s is always among them)."""
+    speeds = sorted({*speeds, PAPER_SPEED}) if crossing else [PAPER_SPEED]
     result = run_collocation_sweep(folder, speeds=speeds, gaits=["walking", "running"],
                                    robot=robot, c_P=c_P, jobs=jobs, scheduler=scheduler,
                                    settings=settings, figures=crossing,
