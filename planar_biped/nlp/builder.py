@@ -5,7 +5,8 @@
 a session of its own, so that neither writing the C (:func:`planar_biped.nlp.c_source.generated`:
 1-2 s of Python for a gait's kernels) nor compiling it holds up the solves. It
 
-- lowers its priority by ``nice`` (a background build: the solves keep their CPUs);
+- lowers its priority by ``nice`` (a background build: the solves keep their CPUs), with
+  ``group`` its session's scheduling group's too (Linux's autogroups);
 - writes each function's C, the largest first, and compiles it to an object while it writes
   the next, at most ``cpus`` compilers at a time, the largest first,
   each in a process group of its own, killed whole (the compiler and its cc1 and as) when it
@@ -138,6 +139,8 @@ def build(plan: dict, folder: Path, parent: int) -> None:
     """Every library of ``plan`` (``build.json``) built and moved into the cache."""
     if plan.get("nice"):  # in the background: the solves first (the compilers inherit it)
         os.nice(int(plan["nice"]))
+        if plan.get("group"):
+            _lower_autogroup(int(plan["nice"]))
     compilers = Compilers(plan["compiler"], float(plan["timeout"]))
     cache = Path(plan["cache"])
     queue = sorted(((lib, obj) for lib, spec in enumerate(plan["libraries"])
@@ -160,6 +163,26 @@ def build(plan: dict, folder: Path, parent: int) -> None:
             _check_parent(parent, folder)
     finally:
         compilers.kill()
+
+
+def _lower_autogroup(nice: int) -> None:
+    """The builder's session's scheduling group given the same lower priority (Linux with
+    autogroups, where each session is a group that shares the CPUs equally with the others,
+    whatever its processes' nice: a session of its own had the builder's compilers take
+    their full share from the solves they were to leave the CPUs to, and the first run's
+    uncompiled solve took twice as long). Only a session the builder leads; the kernel
+    allows one change per 0.1 s over the system (two builders started together retry)."""
+    if os.getsid(0) != os.getpid():
+        return
+    for _ in range(5):
+        try:
+            with open("/proc/self/autogroup", "w") as handle:
+                handle.write(str(nice))
+            return
+        except BlockingIOError:  # EAGAIN: another's change within 0.1 s
+            time.sleep(0.11)
+        except OSError:  # no autogroups (another system, a kernel without them)
+            return
 
 
 def _write_c(saved: Path, part: int, c_file: Path) -> None:

@@ -160,9 +160,12 @@ class Build:
     function, or a :class:`~planar_biped.nlp.kernel_form.NodeKernel`'s value, Jacobian and
     Hessian); the stems another process is building are left out (:attr:`stems`).
     ``nice``: the builder's and its compilers' priority lowered by that much (a build in
-    the background)."""
+    the background), with ``group`` their session's scheduling group's as well (Linux's
+    autogroups, :func:`planar_biped.nlp.builder.build`)."""
 
-    def __init__(self, jobs: list[tuple[list[ca.Function], str]], *, nice: int = 0) -> None:
+    def __init__(
+        self, jobs: list[tuple[list[ca.Function], str]], *, nice: int = 0, group: bool = False
+    ) -> None:
         command, limit = compiler(), timeout()
         if shutil.which(command[0]) is None:
             raise Unusable(f"no C compiler {command[0]!r} found (CC names it, default gcc)")
@@ -192,7 +195,8 @@ class Build:
             self.stems = [lib["stem"] for lib in libraries]
             self.weights = {o["c"]: o["weight"] for lib in libraries for o in lib["objects"]}
             plan = {"cache": str(folder), "compiler": command, "timeout": limit,
-                    "cpus": _cpus(), "libraries": libraries, "nice": nice}  # fmt: skip
+                    "cpus": _cpus(), "libraries": libraries, "nice": nice,
+                    "group": group}  # fmt: skip
             (self.folder / "build.json").write_text(json.dumps(plan))
             if libraries:  # it holds no pipe of the caller's (a reader would wait for it)
                 self.process = subprocess.Popen(

@@ -187,7 +187,7 @@ def _start(jobs: list[tuple[list[ca.Function], str]], kind: str) -> None:
     """A build of ``jobs`` started, with one line saying what it builds and for how long."""
     stems = [stem for _, stem in jobs]
     try:
-        build = cache.Build(jobs, nice=0 if mode() == "wait" else NICE)
+        build = cache.Build(jobs, nice=0 if mode() == "wait" else NICE, group=_lone())
     except cache.Unusable as exc:
         _given_up.update(stems)
         _notice(f"{exc}; using uncompiled kernels")
@@ -206,6 +206,17 @@ def _start(jobs: list[tuple[list[ca.Function], str]], kind: str) -> None:
           f"C functions, {weight / 1e3:.0f}k operations) into {build.folder.parent}{where}, "
           f"about {clock(_estimate(weight))}; once per robot and setting", file=sys.stderr,
           flush=True)  # fmt: skip
+
+
+def _lone() -> bool:
+    """This process is not a worker of a process pool (a study's): its background build
+    yields the CPUs to its solves in full (its session's group lowered too). A lone command
+    has one solve or a few, which the build would only slow down (``optimize walking``'s
+    uncompiled solve took twice as long beside it, on a loaded machine); a worker's build
+    serves every point after it, so it keeps its share and lands early."""
+    import multiprocessing
+
+    return multiprocessing.parent_process() is None
 
 
 def _estimate(weight: float) -> float:

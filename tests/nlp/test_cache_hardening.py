@@ -302,6 +302,26 @@ def test_builders_that_do_not_answer_a_stop_are_killed_with_their_compilers(
     assert builds(folder) == []
 
 
+@pytest.mark.skipif(not Path("/proc/self/autogroup").exists(), reason="Linux autogroups")
+@pytest.mark.parametrize("group", [True, False])
+def test_a_background_build_lowers_its_scheduling_group(folder, tmp_path, monkeypatch, group):
+    """A lone process's background build lowers its session's autogroup too (each session
+    shares the CPUs equally with the others, whatever its nice: beside the builder's
+    compilers the first run's uncompiled solve took twice as long); a pool worker's keeps
+    its share (``group`` False: its build serves the points after it)."""
+    monkeypatch.setenv("CC", script(tmp_path / "slowcc", f"sleep 60 # {tmp_path}"))
+    kernel = tiny(50)
+    build = cache.Build([(kernel.functions, compiled.library_stem(kernel.value))], nice=10,
+                        group=group)  # fmt: skip
+    try:
+        until(lambda: any(build.folder.glob("*/*.log")))
+        line = Path(f"/proc/{build.process.pid}/autogroup").read_text()
+        assert line.split()[-1] == ("10" if group else "0")
+    finally:
+        build.stop()
+    assert builds(folder) == []
+
+
 def test_a_build_ends_with_its_killed_parent(tmp_path: Path) -> None:
     """SIGKILL to a process whose build runs in the background: its builder notices, kills
     its compilers and removes its folder."""
