@@ -5,7 +5,9 @@ The parametrization-free model's walk-to-run transition. Every (gait, speed) is 
 that speed (its own warm start: a collocation solve is long, a continuation chain would run
 the speeds one after another), run by the same :class:`~planar_biped.study.executor.
 Executor` as the Bézier sweep (this process, ``--jobs`` local workers or a Dask cluster).
-The folder is a sweep folder (``gaits/``, ``sweep.json``, ``sweep.csv``, ``table1.md``, the
+A point that does not converge from the Bézier optimum is solved once more from the
+nearest converged collocation gait of its kind (a continuation in speed). The folder is a
+sweep folder (``gaits/``, ``sweep.json``, ``sweep.csv``, ``table1.md``, the
 figures; :mod:`planar_biped.study.results`) whose ``sweep.json`` settings say
 ``"method": "collocation"`` and the first mesh's interval count; a Bézier sweep and a
 collocation sweep never share a folder. A finished point is written at once (atomically) and
@@ -72,6 +74,7 @@ class CollocationTask:
     mu: float
     settings: ProblemSettings = DEFAULT_SETTINGS
     intervals: int | None = None  # the first mesh (None: the collocation's default)
+    warm: dict | None = None  # a converged neighbour's gait file contents (None: Bézier start)
 
 
 def run_collocation_task(task: CollocationTask) -> dict[str, Any]:
@@ -81,9 +84,10 @@ def run_collocation_task(task: CollocationTask) -> dict[str, Any]:
 
     start = time.perf_counter()
     intervals = DEFAULT_INTERVALS if task.intervals is None else task.intervals
+    warm = Gait.from_dict(task.warm) if task.warm else None
     result = _outcome(lambda: optimize_collocation(
         task.robot, task.gait, task.speed, settings=task.settings, c_P=task.c_P, mu=task.mu,
-        intervals=intervals))  # fmt: skip
+        intervals=intervals, warm_start=warm))  # fmt: skip
     result["wall_time"] = time.perf_counter() - start
     return result
 
@@ -234,21 +238,55 @@ class _CollocationSweep:
             point.use(gait, f"gaits/{name}")
             if result["converged"]:
                 self.done[(task.gait, task.speed)] = gait
+                (self.out / "gaits" / unconverged_name(name)).unlink(missing_ok=True)
         point.converged, point.reason = result["converged"], result["reason"]
         self.summary()
 
     def solve(self, todo: list[CollocationTask], executor: Executor, interrupts: Interrupts):
+        """Every task from the Bézier optimum; a point that fails so is solved once more from
+        the nearest converged collocation gait of its kind (a continuation in speed), as soon
+        as there is one."""
         started, total = time.perf_counter(), len(self.by_key)
         running = {executor.submit(run_collocation_task, task): task for task in todo}
+        failed: list[CollocationTask] = []
         while running:
             for future in executor.wait_any(list(running)):
                 task = running.pop(future)
                 result = executor.result(future)
                 interrupts.check()
                 self.record(task, result)
-                self.computed += 1
-                self.say(_line(self.reused + self.computed, total, task, result,
-                               self.by_key[(task.gait, task.speed)], started))  # fmt: skip
+                if task.warm is None and not result["converged"]:
+                    failed.append(task)
+                else:
+                    self.computed += 1
+                    self.say(_line(self.reused + self.computed, total, task, result,
+                                   self.by_key[(task.gait, task.speed)], started))  # fmt: skip
+                for retry in self._retries(failed):
+                    self.say(f"{retry.gait} {retry.speed:.3f} m/s by collocation: not converged "
+                             f"from the Bézier optimum; again from the {retry.gait} gait at "
+                             f"{retry.warm['speed']:.3f} m/s")  # fmt: skip
+                    running[executor.submit(run_collocation_task, retry)] = retry
+            if not running:  # no converged neighbour came: they stay failed
+                for task in failed:
+                    self.computed += 1
+                    point = self.by_key[(task.gait, task.speed)]
+                    self.say(_line(self.reused + self.computed, total, task,
+                                   {"converged": False, "reason": point.reason,
+                                    "wall_time": 0.0}, point, started))  # fmt: skip
+                failed.clear()
+
+    def _retries(self, failed: list[CollocationTask]) -> list[CollocationTask]:
+        """The failed tasks (taken out of ``failed``) that now have a converged neighbour of
+        their gait, each warm-started from the nearest one."""
+        out = []
+        for task in list(failed):
+            near = [v for (g, v) in self.done if g == task.gait]
+            if near:
+                speed = min(near, key=lambda v: (abs(v - task.speed), v))
+                warm = self.done[(task.gait, speed)].to_dict()
+                out.append(dataclasses.replace(task, warm=warm))
+                failed.remove(task)
+        return out
 
     def run(self, jobs: int, scheduler: str | None, figures: bool) -> SweepResult:
         todo = self.reuse()

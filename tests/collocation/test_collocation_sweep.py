@@ -80,3 +80,41 @@ def test_a_point_that_fails_is_reported_at_its_point(monkeypatch):
     result = run_collocation_task(task)
     assert result["converged"] is False and result["gait"] is None
     assert "no converged walking collocation" in result["reason"]
+
+
+def test_a_point_that_fails_from_the_bezier_start_is_solved_again_from_its_neighbour(
+    tmp_path, monkeypatch
+):
+    """The collocation (stood in for by the Bézier optimum, relabelled) fails at 1.9 m/s
+    from the Bézier start and converges at 2.0 m/s: 1.9 is solved again from the 2.0 gait,
+    converges, and leaves no unconverged file behind."""
+    import dataclasses
+
+    from support.gaits import optimal_gait
+
+    from planar_biped.collocation import optimize as collocation
+    from planar_biped.errors import OptimizationFailed
+    from planar_biped.study.collocation_sweep import run_collocation_sweep
+
+    bezier = optimal_gait("walking")
+    calls = []
+
+    def fake(robot, gait, speed, *, warm_start=None, **options):
+        calls.append((speed, None if warm_start is None else warm_start.speed))
+        found = dataclasses.replace(bezier, speed=speed)
+        if speed == 1.9 and warm_start is None:
+            raise OptimizationFailed(
+                "no converged walking collocation at 1.9 m/s: test",
+                best=dataclasses.replace(found, converged=False),
+            )
+        return found
+
+    monkeypatch.setattr(collocation, "optimize_collocation", fake)
+    lines = []
+    result = run_collocation_sweep(tmp_path, speeds=[1.9, 2.0], gaits=["walking"],
+                                   figures=False, progress=lines.append)  # fmt: skip
+    assert sorted(calls, key=str) == sorted([(1.9, None), (2.0, None), (1.9, 2.0)], key=str)
+    assert all(p.converged for p in result.points["walking"]) and result.computed == 2
+    assert sorted(f.name for f in (tmp_path / "gaits").iterdir()) == [
+        "walking_1.900.json", "walking_2.000.json"]  # fmt: skip
+    assert any("again from the walking gait at 2.000 m/s" in line for line in lines)
