@@ -13,7 +13,9 @@ figures; :mod:`planar_biped.study.results`) whose ``sweep.json`` settings say
 collocation sweep never share a folder. A finished point is written at once (atomically) and
 reused when the sweep is run again over the folder, if it is a converged collocation gait
 of the same robot, gait, speed, c_P, mu and settings whose metrics agree with its own
-samples (:func:`~planar_biped.study.reuse.verify_gait`). The transition maneuvers are the
+samples (:func:`~planar_biped.study.reuse.verify_gait`); a point whose best point an earlier
+run wrote as ``*.unconverged.json`` is kept as failed (a long solve from the same start
+would fail again; remove the file to solve it again). The transition maneuvers are the
 Bézier sweep's (they start and end on Bézier orbits): this sweep writes none.
 """
 
@@ -100,13 +102,12 @@ def settings_record(settings: ProblemSettings, intervals: int | None) -> dict:
     return {**dataclasses.asdict(settings), "method": METHOD, "intervals": n}
 
 
-def _mismatch(gait: Gait, task: CollocationTask, robot: Robot) -> str | None:
-    """None when the file is another task's or another method's gait (recomputed silently),
-    "" when it is this task's and consistent with itself, else why it is not reused."""
+def _same_task(gait: Gait, task: CollocationTask, robot: Robot) -> bool:
+    """The file is a collocation gait of this task's robot, gait, speed, c_P, mu and
+    settings (converged or not)."""
     p = gait.parameters
     same = (
-        gait.converged
-        and p.get("method") == METHOD
+        p.get("method") == METHOD
         and gait.gait == task.gait
         and gait.robot.get("urdf_sha256") == robot.urdf_sha256
         and math.isclose(gait.speed, task.speed, rel_tol=1e-9)
@@ -118,7 +119,28 @@ def _mismatch(gait: Gait, task: CollocationTask, robot: Robot) -> str | None:
             continue
         ours = getattr(task.settings, key)
         same = same and p.get(key, ours if key == "min_flight" else None) == ours
-    return verify_gait(gait, robot) if same else None
+    return same
+
+
+def _mismatch(gait: Gait, task: CollocationTask, robot: Robot) -> str | None:
+    """None when the file is another task's or another method's gait, or not converged
+    (recomputed silently), "" when it is this task's and consistent with itself, else why it
+    is not reused."""
+    if not (gait.converged and _same_task(gait, task, robot)):
+        return None
+    return verify_gait(gait, robot)
+
+
+def _failed_before(path: Path, task: CollocationTask, robot: Robot) -> Gait | None:
+    """The best point of this task that an earlier run wrote as ``*.unconverged.json`` (a
+    collocation from the same start fails the same way: it is kept, not solved again)."""
+    if not path.is_file():
+        return None
+    try:
+        gait = load_gait(path)
+    except GaitFileError:
+        return None
+    return gait if not gait.converged and _same_task(gait, task, robot) else None
 
 
 def _reusable(path: Path, task: CollocationTask, robot: Robot) -> tuple[Gait | None, str]:
@@ -214,8 +236,9 @@ class _CollocationSweep:
                 gait, why = _reusable(self.out / "gaits" / name, self.task(g, v), self.model)
                 if why:
                     self.say(f"recomputing gaits/{name}: {why}")
-                if gait is None:
+                if gait is None and not self._keep_failed(g, v):
                     todo.append(self.task(g, v))
+                if gait is None:
                     continue
                 self.done[(g, v)] = gait
                 point.converged, point.reason, point.reused = True, "", True
@@ -225,6 +248,21 @@ class _CollocationSweep:
             self.say(f"reusing {self.reused}/{len(self.by_key)} finished gaits in "
                      f"{self.out / 'gaits'}")  # fmt: skip
         return todo
+
+    def _keep_failed(self, g: str, v: float) -> bool:
+        """Whether an earlier run's unconverged best point of (g, v) is in the folder: it is
+        kept as the point's failure, with its reason (remove the file to solve it again)."""
+        name = unconverged_name(self.names[g][v])
+        failed = _failed_before(self.out / "gaits" / name, self.task(g, v), self.model)
+        if failed is None:
+            return False
+        reasons = failed.solver.get("reasons") or [failed.solver.get("status", "unknown")]
+        point = self.by_key[(g, v)]
+        point.use(failed, f"gaits/{name}")
+        point.reason = (f"did not converge in an earlier run ({reasons[0]}); remove "
+                        f"gaits/{name} to solve it again")  # fmt: skip
+        self.say(f"{g} {v:.3f} m/s: {point.reason}")
+        return True
 
     def record(self, task: CollocationTask, result: dict) -> None:
         """Write a solved point's gait file (converged or not) and the summary."""

@@ -118,3 +118,29 @@ def test_a_point_that_fails_from_the_bezier_start_is_solved_again_from_its_neigh
     assert sorted(f.name for f in (tmp_path / "gaits").iterdir()) == [
         "walking_1.900.json", "walking_2.000.json"]  # fmt: skip
     assert any("again from the walking gait at 2.000 m/s" in line for line in lines)
+
+
+def test_an_earlier_runs_failure_is_kept_not_solved_again(tmp_path, monkeypatch):
+    """A point whose unconverged best point is in the folder is not solved again (the same
+    start fails the same way): its reason says so and names the file to remove."""
+    import dataclasses
+
+    from support.gaits import optimal_gait
+
+    from planar_biped.collocation import optimize as collocation
+    from planar_biped.gait import save_gait
+    from planar_biped.study.collocation_sweep import run_collocation_sweep
+
+    bezier = optimal_gait("walking")
+    failed = dataclasses.replace(bezier, converged=False,
+                                 parameters={**bezier.parameters, "method": "collocation",
+                                             "clearance": 0.02, "max_torque_rate": None,
+                                             "braking_cost": 0.0})  # fmt: skip
+    (tmp_path / "gaits").mkdir()
+    save_gait(failed, tmp_path / "gaits" / "walking_2.000.unconverged.json")
+    monkeypatch.setattr(collocation, "optimize_collocation", lambda *a, **k: 1 / 0)
+    result = run_collocation_sweep(tmp_path, speeds=[2.0], gaits=["walking"], figures=False,
+                                   progress=lambda _line: None)  # fmt: skip
+    (point,) = result.points["walking"]
+    assert not point.converged and result.computed == 0
+    assert "earlier run" in point.reason and "walking_2.000.unconverged.json" in point.reason
