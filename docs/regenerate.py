@@ -51,7 +51,10 @@ def _same(*names: str) -> dict[str, str]:
     return {n: n for n in names}
 
 
-CONVERGENCE_COMMAND = "planar-biped convergence --out convergence --speeds 1.0:2.4:0.1 --jobs 2"
+CONVERGENCE_COMMAND = (
+    "planar-biped convergence --out convergence --speeds 1.0:2.4:0.1 "
+    "--collocation-speeds 1.2:2.0:0.2 --jobs 2"
+)
 STUDIES = [
     Study(
         "sweep",
@@ -80,12 +83,8 @@ STUDIES = [
         "convergence",
         [*CONVERGENCE_COMMAND.replace("--out convergence", "--out {out}").split()],
         {
-            **_same(
-                "convergence.json",
-                "claims.md",
-                "convergence_transition.png",
-                "convergence_curves.png",
-            ),
+            **_same("convergence.json", "convergence_transition.png", "convergence_curves.png"),
+            "claims.md": "claims_table.md",  # shown by docs/claims.md's claims_table block
             # the collocation sweep of its last stage (DIR/collocation/, a sweep folder)
             "collocation/sweep.json": "collocation_sweep.json",
             "collocation/table1.md": "collocation_table1.md",
@@ -158,8 +157,11 @@ def _converged_sentence(doc: dict) -> str:
     rate = next(
         (s for s in doc["settings"] if s["family"] == "torque rate" and s["degree"] == top), None
     )
+    limit = doc.get("collocation") or {}
+    lead = ("Richer Bézier parametrizations move it" if limit.get("transition")
+            else "The crossing belongs to that parametrization, not to the robot")  # fmt: skip
     text = (
-        f"The crossing belongs to that parametrization, not to the robot: at stance degrees "
+        f"{lead}: at stance degrees "
         f"{top - 3}-{top} it lies at **{min(rich):.2f}-{max(rich):.2f} m/s**"
     )
     if rate and rate["transition"]:
@@ -169,7 +171,6 @@ def _converged_sentence(doc: dict) -> str:
             + " N m/s torque-rate bound)"
         )
     text += f", and it has not converged by degree {top} (`planar-biped convergence`)."
-    limit = doc.get("collocation") or {}
     at_2, bezier = limit.get("at_2", {}), by_degree[top]["at_2"]
     costs = [(g, at_2[g]["cot"], 1 - at_2[g]["cot"] / bezier[g]["cot"]) for g in at_2]
     if not costs:
@@ -182,14 +183,36 @@ def _converged_sentence(doc: dict) -> str:
     )
     if limit.get("transition"):
         t = limit["transition"]
+        paper = (by_degree.get(6) or {}).get("transition")  # the paper's stance degree
         text += (
             f"; it crosses at **{t['speed']:.2f} m/s** (direct collocation, between"
-            f" {t['between'][0]:g} and {t['between'][1]:g} m/s; "
-            f"{_mesh_verdict(_Convergence(doc))})"
+            f" {t['between'][0]:g} and {t['between'][1]:g} m/s, ±{_mesh_speed_error(limit):.2f}"
+            f" m/s from its mesh rule; {_mesh_verdict(_Convergence(doc))})"
         )
+        if paper:
+            gap = t["speed"] - paper["speed"]
+            text += (
+                f", {abs(gap):.2f} m/s {'above' if gap > 0 else 'below'} the paper's "
+                f"parametrization's and far above degrees {top - 3}-{top}': the richest model "
+                "crosses near the paper's parametrization, and the degrees between are what "
+                "move it"
+            )
     elif limit.get("transition_reason"):
         text += f"; its crossing: {limit['transition_reason']}"
     return text + "."
+
+
+def _mesh_speed_error(limit: dict) -> float:
+    """How far [m/s] the collocation crossing may move if each cot at its bracket erred by the
+    mesh rule's worst change (N against 2 N): that error in the cot difference over the
+    difference's slope between the bracket's speeds."""
+    t = limit["transition"]
+    v0, v1 = t["between"]
+    curves = {g: dict(map(tuple, pts)) for g, pts in limit["curves"].items()}
+    diff = [curves["walking"][v] - curves["running"][v] for v in (v0, v1)]
+    slope = abs(diff[1] - diff[0]) / (v1 - v0)
+    worst = max(c for pts in limit["mesh_changes"].values() for _, c in pts if c is not None)
+    return 2 * worst * t["cot"] / slope
 
 
 def convergence_block() -> str:
@@ -1269,6 +1292,17 @@ def collocation_table1_block() -> str:
     return "\n".join(out) + "\n"
 
 
+def claims_table_block() -> str:
+    """The convergence study's claims table and its per-degree measurements
+    (docs/claims_table.md, a copy of ``convergence/claims.md``, without its first line)."""
+    path = DOCS / "claims_table.md"
+    if not path.is_file():
+        return "The claims table (`convergence/claims.md`): not computed yet.\n"
+    lines = path.read_text(encoding="utf-8").splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("|"))
+    return "\n".join(lines[start:]).rstrip("\n") + "\n"
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
     "table1": table1_block,
     "headline": headline_block,
@@ -1284,6 +1318,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "convergence-standing": standing_block,
     "convergence-limit": limit_block,
     "collocation_table1": collocation_table1_block,
+    "claims_table": claims_table_block,
 }
 _BLOCK = re.compile(
     r"(<!-- begin generated: (?P<name>[\w-]+) -->\n)(?P<body>.*?)"
