@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import signal
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,14 +38,13 @@ from planar_biped.defaults import (
     ProblemSettings,
 )
 from planar_biped.errors import BadInput, GaitFileError
-from planar_biped.gait import Gait, load_gait, save_gait
+from planar_biped.gait import Gait, load_gait
 from planar_biped.gaits.optimize import check_inputs
 from planar_biped.model.robot import Robot, RobotSpec
 from planar_biped.study.executor import Executor, Interrupts, _outcome
 from planar_biped.study.folder import (
     check_folder,
     check_method,
-    file_names,
     locked,
     unconverged_name,
 )
@@ -59,6 +57,7 @@ from planar_biped.study.results import (
     write_table,
 )
 from planar_biped.study.reuse import verify_gait
+from planar_biped.study.sweep import SweepRun
 
 METHOD = "collocation"
 # the settings of a collocation gait's NLP (the others make only its Bézier warm start)
@@ -203,20 +202,9 @@ def run_collocation_sweep(
         )
 
 
-class _CollocationSweep:
-    """The sweep in its locked folder: ``points`` the state of each (gait, speed), ``done``
-    its converged gait."""
-
-    def __init__(self, out: Path, model: Robot, template: CollocationTask, speeds: list[float],
-                 gaits: list[str], progress: Callable[[str], None] | None) -> None:  # fmt: skip
-        self.out, self.model, self.template = out, model, template
-        self.speeds, self.gaits = speeds, gaits
-        self.say = progress or (lambda line: print(line, file=sys.stderr, flush=True))
-        self.names = {g: file_names(g, speeds) for g in gaits}
-        self.points = {g: [Point(g, v) for v in speeds] for g in gaits}
-        self.by_key = {(g, p.speed): p for g in gaits for p in self.points[g]}
-        self.done: dict[tuple[str, float], Gait] = {}
-        self.reused = self.computed = 0
+class _CollocationSweep(SweepRun):
+    """The sweep in its locked folder: the Bézier sweep's points, files and records
+    (:class:`~planar_biped.study.sweep.SweepRun`), its own tasks, reuse rules and solves."""
 
     def task(self, gait: str, speed: float) -> CollocationTask:
         return dataclasses.replace(self.template, gait=gait, speed=speed)
@@ -265,20 +253,11 @@ class _CollocationSweep:
         return True
 
     def record(self, task: CollocationTask, result: dict) -> None:
-        """Write a solved point's gait file (converged or not) and the summary."""
-        point = self.by_key[(task.gait, task.speed)]
-        if result["gait"] is not None:
-            gait = Gait.from_dict(result["gait"])
-            name = self.names[task.gait][task.speed]
-            if not (gait.converged and result["converged"]):
-                name = unconverged_name(name)
-            save_gait(gait, self.out / "gaits" / name)
-            point.use(gait, f"gaits/{name}")
-            if result["converged"]:
-                self.done[(task.gait, task.speed)] = gait
-                (self.out / "gaits" / unconverged_name(name)).unlink(missing_ok=True)
-        point.converged, point.reason = result["converged"], result["reason"]
-        self.summary()
+        """The Bézier sweep's record; a point converged at last leaves no unconverged file."""
+        super().record(task, result)
+        if result["converged"]:
+            name = unconverged_name(self.names[task.gait][task.speed])
+            (self.out / "gaits" / name).unlink(missing_ok=True)
 
     def solve(self, todo: list[CollocationTask], executor: Executor, interrupts: Interrupts):
         """Every task from the Bézier optimum; a point that fails so is solved once more from

@@ -158,11 +158,11 @@ def run_sweep(
         check_method(out, "bezier")
         check_folder(out, model, c_P, mu, settings)
         template = Task(gaits[0], speeds[0], spec, c_P, mu, None, cold_starts, starts, settings)
-        sweep = _Sweep(out, model, template, speeds, gaits, progress)
+        sweep = SweepRun(out, model, template, speeds, gaits, progress)
         return sweep.run(jobs, scheduler, figures=figures, maneuvers=maneuvers)
 
 
-class _Sweep:
+class SweepRun:
     """The sweep itself, in a locked folder of this robot, c_P and mu (see run_sweep).
 
     ``template`` is the task of every point but its gait and speed; ``points`` the state of
