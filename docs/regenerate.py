@@ -101,7 +101,7 @@ STUDIES = [
     Study(
         "maneuver",
         [sys.executable, str(DOCS / "maneuver_figure.py"), "{out}"],
-        _same("transition_maneuver.png", "replay_walking.png"),
+        _same("transition_maneuver.png", "replay_walking.png", "maneuvers.json"),
     ),
 ]
 
@@ -636,6 +636,48 @@ def clearance_block() -> str:
         f"lifts off at ≥ {MIN_LIFTOFF_SPEED:g} m/s: a bound with a slope at the ends "
         "(h·4 s(1 − s)) forces the released foot up and the swing foot down at touchdown, a "
         "collision that costs several times the paper's impact loss ([physics](physics.md))."
+    )
+
+
+def _steps(n: int) -> str:
+    return {1: "one step", 2: "two steps"}.get(n, f"{n} steps")
+
+
+def _in_steps(maneuver: dict) -> str:
+    return "in " + _steps(maneuver["steps"])
+
+
+def maneuvers_block() -> str:
+    """The transition maneuvers' costs and the simulated steps after the walk -> run one
+    (docs/maneuvers.json, written by docs/maneuver_figure.py)."""
+    doc = _json("maneuvers.json")
+    cot = {(g["gait"], g["speed"]): g["cot"] for g in doc["gaits"]}
+    w2r, r2w, r2w2 = doc["walk_to_run"], doc["run_to_walk"], doc["run_to_walk_two_steps"]
+    up, down = doc["walk_to_run_slow_fast"], doc["run_to_walk_fast_slow"]
+    slow, fast, speed = up["from_speed"], up["to_speed"], w2r["from_speed"]
+    at_speed = f"walking {cot['walking', speed]:.3f}, running {cot['running', speed]:.3f}"
+    both = f"walking {cot['walking', slow]:.3f}, running {cot['running', fast]:.3f}"
+    sim = doc["simulation"]
+    worst = max(sim["worst_duration_error"], sim["worst_speed_error"])
+    fits = _pct(worst, ".3f") if worst >= 5e-6 else "better than 0.001 %"
+    reproduced = (
+        f"reproduce the target {sim['target_gait']} orbit's step duration and speed to {fits} "
+        f"(all {sim['steps_after']} {sim['target_gait']} steps, from a start off the orbit by "
+        f"{sim['perturb']:g} in the reduced state, `simulate`'s default `--perturb`)"
+        if sim["matches_target"] and not sim["failure"]
+        else f"do not reproduce the target orbit ({sim['failure'] or 'more than 0.5 % off'})"
+    )
+    return _wrap(
+        f"At {speed:g} m/s walk→run {_in_steps(w2r)} costs cot {w2r['cot']:.3f} ({at_speed}) "
+        f"and run→walk {_in_steps(r2w)} {r2w['cot']:.3f} ({r2w2['cot']:.3f} when spread over "
+        f"{_steps(r2w2['steps'])}); walking {slow:g} m/s → running {fast:g} m/s "
+        + (
+            f"works too, {_in_steps(up)} at cot {up['cot']:.3f} ({both}), and back "
+            f"{_in_steps(down)} at {down['cot']:.3f}"
+            if all(m["converged"] for m in (w2r, r2w, r2w2, up, down))
+            else "and back: not every maneuver converged"
+        )
+        + f". After the transition the simulated steps {reproduced}."
     )
 
 
@@ -1313,6 +1355,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "relations": relations_block,
     "calibration": calibration_block,
     "clearance": clearance_block,
+    "maneuvers": maneuvers_block,
     "table1-intro": table1_intro_block,
     "convergence-questions": questions_block,
     "convergence-standing": standing_block,

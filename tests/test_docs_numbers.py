@@ -240,3 +240,56 @@ def test_the_convergence_study_copies_its_collocation_sweep(
     assert not target.exists()
     with pytest.raises(FileNotFoundError):
         regenerate.copy_output(out, "collocation/table1.md", target)
+
+
+MANEUVERS = (
+    "walk_to_run",
+    "run_to_walk",
+    "run_to_walk_two_steps",
+    "walk_to_run_slow_fast",
+    "run_to_walk_fast_slow",
+)
+
+
+def test_the_maneuver_numbers_are_generated_and_a_hand_edited_one_is_caught(
+    regenerate, tmp_path: Path, monkeypatch
+) -> None:
+    """docs/results.md's transition-maneuver costs and the simulated reproduction are the
+    "maneuvers" block rendered from docs/maneuvers.json; one of its numbers typed anew makes
+    that block stale, and only that one."""
+    text = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
+    begin, end = "<!-- begin generated: maneuvers -->\n", "<!-- end generated: maneuvers -->"
+    head, rest = text.split(begin)
+    body, tail = rest.split(end)
+    assert body == regenerate.BLOCKS["maneuvers"]()
+    doc = regenerate._json("maneuvers.json")
+    quoted = f"{doc['walk_to_run']['cot']:.3f}"
+    assert body.count(quoted) == 1
+    edited = quoted[:-1] + str((int(quoted[-1]) + 1) % 10)
+    page = tmp_path / "docs" / "results.md"
+    page.parent.mkdir()
+    page.write_text(head + begin + body.replace(quoted, edited) + end + tail, encoding="utf-8")
+    monkeypatch.setattr(regenerate, "pages", lambda: [page])
+    monkeypatch.setattr(regenerate, "ROOT", tmp_path)
+    assert regenerate.stale() == ["docs/results.md: maneuvers"]
+
+
+def test_the_maneuvers_json_holds_converged_finite_numbers_and_its_commands(regenerate) -> None:
+    """Every maneuver and gait of docs/maneuvers.json converged with a finite positive cot,
+    the simulated steps after the transition met the target orbit, every entry names the
+    command it came from, and the maneuver study copies the file into docs/."""
+    import math
+
+    doc = regenerate._json("maneuvers.json")
+    entries = [*doc["gaits"], *(doc[name] for name in MANEUVERS)]
+    for entry in entries:
+        assert entry["converged"] is True, entry["command"]
+        assert math.isfinite(entry["cot"]) and entry["cot"] > 0, entry["command"]
+        assert entry["command"] in doc["commands"]
+    assert [doc[name]["steps"] for name in ("run_to_walk", "run_to_walk_two_steps")] == [1, 2]
+    sim = doc["simulation"]
+    assert sim["command"] in doc["commands"] and sim["matches_target"] and not sim["failure"]
+    for key in ("worst_duration_error", "worst_speed_error"):
+        assert math.isfinite(sim[key]) and 0 <= sim[key] < 5e-3, key
+    study = next(s for s in regenerate.STUDIES if s.name == "maneuver")
+    assert study.copies["maneuvers.json"] == "maneuvers.json"
