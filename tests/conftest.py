@@ -7,6 +7,8 @@ the top-level modules here.
 from __future__ import annotations
 
 import os
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -34,3 +36,16 @@ def human_urdf() -> Path:
 def robot() -> Robot:
     """The human five-link model, loaded once (its pin.Data is scratch space, reused freely)."""
     return load_robot("human_five_link")
+
+
+@pytest.fixture
+def ctrl_c_raises() -> Iterator[None]:
+    """Ctrl-C raises KeyboardInterrupt during the test, as in a terminal. A suite started as a
+    background job of a non-interactive shell (``pytest ... &`` in a script) inherits SIGINT
+    ignored, and Python then leaves it ignored: a test that sends itself SIGINT would wait
+    for an interrupt that never comes."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -684,7 +684,7 @@ def _non_atomic_writes(source: str) -> list[str]:
 
 
 def test_an_interrupt_as_the_temporary_file_is_made_leaves_nothing_behind(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, ctrl_c_raises: None
 ) -> None:
     """Ctrl-C the instant the temporary file exists (the sweep's interruption test once found
     one left there): the file is removed and the target untouched. The interrupt is raised

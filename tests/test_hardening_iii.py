@@ -41,7 +41,7 @@ def _interrupt_when_created(monkeypatch: pytest.MonkeyPatch, send) -> None:
 
 
 def test_an_interrupt_taken_by_another_thread_leaves_no_temporary_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, ctrl_c_raises: None
 ) -> None:
     """The flaky test's cause: a process-directed SIGINT is taken by whichever thread does not
     block it (a BLAS or pytest-xdist thread), so a mask set in the writing thread does not hold

@@ -49,6 +49,14 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
         help="speeds [m/s] of the collocation limit's crossing, start:stop:step or a list "
         "(2 m/s always among them; %(default)s)",
     )
+    p.add_argument(
+        "--collocation-starts",
+        type=options.bounded(1, options.MAX_STARTS),
+        default=1,
+        metavar="N",
+        help="solve each collocation point from the Bézier optima of stance degrees 6, 9, ... "
+        "(N of them) and keep the cheapest converged (%(default)s)",
+    )
     p.add_argument("--robot", default="human_five_link", help="URDF path or shipped name")
     options.cp_option(p)
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (%(default)s)")
@@ -77,6 +85,7 @@ def convergence(args: argparse.Namespace) -> int:
         settings=settings,
         collocation=not args.no_collocation,
         collocation_speeds=tuple(parse_speeds(args.collocation_speeds)),
+        collocation_starts=args.collocation_starts,
         progress=bar.line,
     )
     bar.close()

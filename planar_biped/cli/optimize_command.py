@@ -51,7 +51,17 @@ def collocation_summary(gait: Gait) -> str:
         f"{'monotone' if p['theta_monotone'] else 'NOT monotone'}; virtual constraints: "
         + ("none (theta not monotone, or no Bézier within pi)" if fit is None
            else f"Bézier degree {p['fit_degree']} in theta, fit error {fit:.2g} rad")
+        + _starts_summary(p.get("starts", []))
     )  # fmt: skip
+
+
+def _starts_summary(starts: list[dict]) -> str:
+    """'; starts: ...' of a collocation multi-start: each start's cot (or that it failed)."""
+    if len(starts) < 2:
+        return ""
+    parts = [f"{s['start']}: " + (f"cot {s['cot']:.6f}" if s["converged"] else "not converged")
+             for s in starts]  # fmt: skip
+    return "; starts: " + ", ".join(parts)
 
 
 def _check_method(args: argparse.Namespace) -> None:
@@ -70,9 +80,6 @@ def _check_method(args: argparse.Namespace) -> None:
     from planar_biped.collocation.optimize import DEFAULT_INTERVALS, check_collocation
 
     check_collocation(args.gait, DEFAULT_INTERVALS if args.intervals is None else args.intervals)
-    if args.starts != 1:
-        raise BadInput("--starts has no meaning for --method collocation yet (it starts from the "
-                       "Bézier optimum; give --warm GAIT for another start)")  # fmt: skip
 
 
 def _solve(args: argparse.Namespace, spec: RobotSpec, c_P: float, settings, warm) -> Gait:
@@ -83,7 +90,7 @@ def _solve(args: argparse.Namespace, spec: RobotSpec, c_P: float, settings, warm
         intervals = DEFAULT_INTERVALS if args.intervals is None else args.intervals
         return optimize_collocation(spec, args.gait, args.speed, settings=settings, c_P=c_P,
                                     mu=args.mu, intervals=intervals, free_phase=args.free_phase,
-                                    warm_start=warm)  # fmt: skip
+                                    warm_start=warm, starts=args.starts)  # fmt: skip
     from planar_biped.gaits.optimize import optimize_gait
 
     return optimize_gait(args.gait, args.speed, robot=spec, c_P=c_P, mu=args.mu,

@@ -165,7 +165,11 @@ def starts_option(p: argparse.ArgumentParser, default: int, sweep: bool = False)
         metavar="N",
         help=(
             "initial guesses per speed"
-            + (" (the first: the continuations from both sides)" if sweep else "")
+            + (
+                " (the first: the continuations from both sides)"
+                if sweep
+                else " (--method collocation: the Bézier optima of stance degrees D, D+3, ...)"
+            )
             + f"; the cheapest converged gait is kept (default {default})"
         ),
     )

@@ -46,7 +46,8 @@ def sweep(args: argparse.Namespace) -> int:
         if args.method == "collocation":
             from planar_biped.study.collocation_sweep import run_collocation_sweep
 
-            result = run_collocation_sweep(args.out, intervals=args.intervals, **common)
+            result = run_collocation_sweep(args.out, intervals=args.intervals,
+                                           starts=args.starts, **common)  # fmt: skip
         else:
             result = run_sweep(args.out, cold_starts=args.cold_starts, starts=args.starts,
                                **common)  # fmt: skip
@@ -68,7 +69,6 @@ def sweep(args: argparse.Namespace) -> int:
 
 def _check_sweep_method(args: argparse.Namespace) -> None:
     """BadInput for a sweep option that has no meaning for ``--method``."""
-    from planar_biped.defaults import SWEEP_STARTS
 
     if args.method == "bezier":
         if args.intervals is not None:
@@ -76,7 +76,6 @@ def _check_sweep_method(args: argparse.Namespace) -> None:
                            "collocation)")  # fmt: skip
         return
     given = [name for name, on in (("--cold-starts", args.cold_starts),
-                                   ("--starts", args.starts != SWEEP_STARTS),
                                    ("--max-eigenvalue",
                                     getattr(args, "max_eigenvalue", None) is not None))
              if on]  # fmt: skip

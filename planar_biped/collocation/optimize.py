@@ -8,6 +8,12 @@ N-interval solution's interpolants (IPOPT restarted with a small initial barrier
 in its parameters (``cot_N``, ``cot_2N``, ``mesh_change``: the mesh rule of DESIGN.md,
 "numerical choices are reported with their convergence"). A point that did not converge is
 never returned as optimal: OptimizationFailed carries it as ``.best``.
+
+The NLP is not convex (eq. 6's u qdot, and the braking arcs that max(., 0) makes free): from
+different starts IPOPT reaches local optima a few per cent apart (walking at 2 m/s from the
+Bézier optima of stance degrees 6, 9 and 12: cot 0.1122, 0.1115, 0.1132). ``starts`` = K solves
+from the Bézier optima of stance degrees D, D + 3, ..., D + 3 (K - 1) and keeps the cheapest
+converged gait; its ``starts`` parameter lists every start's outcome.
 """
 
 from __future__ import annotations
@@ -56,6 +62,7 @@ REFINE_OPTIONS = {
 }
 MAX_ITERATIONS = 3000
 MESH_TOLERANCE = 1e-3  # the mesh rule: cot at N and 2 N within 0.1 %
+START_DEGREE_STEP = 3  # start k of a multi-start: the Bézier optimum of stance degree D + 3 k
 
 
 @dataclass(frozen=True)
@@ -154,6 +161,8 @@ def optimize_collocation(
     max_intervals: int = MAX_INTERVALS,
     check_mesh: bool = True,
     max_iterations: int = MAX_ITERATIONS,
+    starts: int = 1,
+    earlier: Gait | None = None,
 ) -> Gait:
     """The minimum cost-of-transport gait at an average speed [m/s] by direct collocation.
 
@@ -167,21 +176,82 @@ def optimize_collocation(
     is returned). ``free_phase``: drop theta_dot > 0; ``virtual_degree``: hold the joints on
     a Bézier of that degree in theta (the Bézier problem in time); ``warm_start``: a gait of
     the same kind to start from (default: the Bézier optimum at this speed and settings).
-    ``max_iterations``: IPOPT's limit per solve. Raises OptimizationFailed (``.best``: the
-    unconverged gait) when a solve does not converge or the dense check fails.
+    ``max_iterations``: IPOPT's limit per solve. ``starts``: solve from the Bézier optima of
+    stance degrees D, D + 3, ... (D = ``settings.degree``; the first start is ``warm_start``
+    when given) and return the cheapest converged gait, every start's outcome in its
+    ``starts`` parameter. ``earlier``: this optimization's converged gait from a run with
+    fewer starts (a sweep resumed with more): its starts are not solved again, and it stays
+    a candidate. Raises OptimizationFailed (``.best``: the first start's unconverged gait)
+    when no start converges or passes the dense check.
     """
     check_inputs(speed, c_P, mu)
     check_settings(settings)
     check_collocation(gait, intervals, virtual_degree)
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise BadInput(f"starts must be a positive integer, got {starts!r}")
     spec = RobotSpec.of(robot)
     options = Options.of(gait, settings, free_phase=bool(free_phase),
                          virtual_degree=virtual_degree)  # fmt: skip
     started = time.perf_counter()
-    if warm_start is None:
-        warm_start = _bezier_start(spec, gait, speed, settings, c_P, mu)
     search = _Search(spec, options, {"speed": speed, "c_P": c_P, "mu": mu}, max_iterations)
+    mesh_options = (intervals, refinements, tolerance, max_intervals, check_mesh)
+    records, outcomes = _earlier_starts(earlier)
+    for k in range(len(records), starts):
+        degree = settings.degree + START_DEGREE_STEP * k
+        if k == 0 and warm_start is not None:
+            start, label = warm_start, "the given warm start"
+        else:
+            degree_settings = dataclasses.replace(settings, degree=degree)
+            start = _bezier_start(spec, gait, speed, degree_settings, c_P, mu)
+            label = f"Bézier optimum, stance degree {degree}"
+        outcomes.append((label, start.metrics["cot"], _from_start(search, start, *mesh_options)))
+        records.append(_start_record(*outcomes[-1]))
+    converged = [o for o in outcomes if o[2].converged]
+    label, start_cot, result = min(converged, key=lambda o: o[2].metrics["cot"],
+                                   default=outcomes[0])  # fmt: skip
+    solver = {**result.solver, "total_time": time.perf_counter() - started,
+              "warm_start_cot": start_cot}  # fmt: skip
+    record = {"start": label, "starts": records}
+    parameters = {**result.parameters, **jsonable(record)}
+    result = dataclasses.replace(result, solver=solver, parameters=parameters)
+    if not result.converged:
+        reasons = "; ".join(result.solver.get("reasons", [])[:3]) or result.solver["status"]
+        raise OptimizationFailed(
+            f"no converged {gait} collocation at {speed} m/s: {reasons}", best=result
+        )
+    return result
+
+
+def _start_record(label: str, start_cot: float | None, result: Gait) -> dict:
+    """What a gait file records of one start of a multi-start (``start_cot``: its warm
+    start's cost of transport)."""
+    p = result.parameters
+    return {"start": label, "start_cot": start_cot, "converged": result.converged,
+            "cot": result.metrics["cot"], "mesh_change": p.get("mesh_change"),
+            "solve_time": result.solver.get("total_time")}  # fmt: skip
+
+
+def _earlier_starts(earlier: Gait | None) -> tuple[list[dict], list[tuple]]:
+    """(the start records, the candidate outcomes) an earlier run's converged gait brings:
+    its recorded starts (one, in a file from before multi-starts), itself the candidate."""
+    if earlier is None:
+        return [], []
+    if not earlier.converged:
+        raise BadInput("earlier must be a converged collocation gait (an unconverged one is "
+                       "solved again from its starts)")  # fmt: skip
+    label = earlier.parameters.get("start", "an earlier run's start")
+    outcome = (label, earlier.solver.get("warm_start_cot"), earlier)
+    records = earlier.parameters.get("starts") or [_start_record(*outcome)]
+    return [dict(r) for r in records], [outcome]
+
+
+def _from_start(search, start: Gait, intervals, refinements, tolerance, max_intervals,
+                check_mesh) -> Gait:  # fmt: skip
+    """The collocation gait from one start: N intervals, the local refinements, the 2 N
+    check (converged or not; its mesh record in its parameters)."""
+    started = time.perf_counter()
     problem = search.problem(mesh.uniform(intervals))
-    solution = search.solve(problem, guess_from_gait(problem, warm_start, c_P))
+    solution = search.solve(problem, guess_from_gait(problem, start, search.params["c_P"]))
     problem, solution, record = _refine_locally(search, problem, solution, refinements,
                                                 tolerance, max_intervals)  # fmt: skip
     result = search.gait(problem, solution)
@@ -195,16 +265,9 @@ def optimize_collocation(
             record["mesh_change"] = abs(record["cot_2N"] - record["cot_N"]) / record["cot_N"]
             record["mesh_converged"] = record["mesh_change"] <= MESH_TOLERANCE
     solver = {k: v for k, v in result.solver.items() if k != "warm_start"}  # mesh-bound
-    solver.update(total_time=time.perf_counter() - started,
-                  warm_start_cot=warm_start.metrics["cot"])  # fmt: skip
+    solver.update(total_time=time.perf_counter() - started)
     parameters = {**result.parameters, **jsonable(record)}
-    result = dataclasses.replace(result, solver=solver, parameters=parameters)
-    if not result.converged:
-        reasons = "; ".join(result.solver.get("reasons", [])[:3]) or result.solver["status"]
-        raise OptimizationFailed(
-            f"no converged {gait} collocation at {speed} m/s: {reasons}", best=result
-        )
-    return result
+    return dataclasses.replace(result, solver=solver, parameters=parameters)
 
 
 def _refine_locally(search, problem, solution, refinements, tolerance, max_intervals):

@@ -76,6 +76,8 @@ class CollocationTask:
     settings: ProblemSettings = DEFAULT_SETTINGS
     intervals: int | None = None  # the first mesh (None: the collocation's default)
     warm: dict | None = None  # a converged neighbour's gait file contents (None: Bézier start)
+    starts: int = 1  # the Bézier optima of stance degrees D, D + 3, ... (optimize_collocation)
+    earlier: dict | None = None  # this point's converged gait from a run with fewer starts
 
 
 def run_collocation_task(task: CollocationTask) -> dict[str, Any]:
@@ -86,19 +88,25 @@ def run_collocation_task(task: CollocationTask) -> dict[str, Any]:
     start = time.perf_counter()
     intervals = DEFAULT_INTERVALS if task.intervals is None else task.intervals
     warm = Gait.from_dict(task.warm) if task.warm else None
+    earlier = Gait.from_dict(task.earlier) if task.earlier else None
     result = _outcome(lambda: optimize_collocation(
         task.robot, task.gait, task.speed, settings=task.settings, c_P=task.c_P, mu=task.mu,
-        intervals=intervals, warm_start=warm))  # fmt: skip
+        intervals=intervals, warm_start=warm, starts=task.starts, earlier=earlier))  # fmt: skip
     result["wall_time"] = time.perf_counter() - start
     return result
 
 
-def settings_record(settings: ProblemSettings, intervals: int | None) -> dict:
+def settings_record(settings: ProblemSettings, intervals: int | None, starts: int = 1) -> dict:
     """What ``sweep.json`` records of a collocation sweep's settings."""
     from planar_biped.collocation.optimize import DEFAULT_INTERVALS
 
     n = DEFAULT_INTERVALS if intervals is None else intervals
-    return {**dataclasses.asdict(settings), "method": METHOD, "intervals": n}
+    return {**dataclasses.asdict(settings), "method": METHOD, "intervals": n, "starts": starts}
+
+
+def starts_tried(gait: Gait) -> int:
+    """How many starts a collocation gait file's point was solved from (1 before multi-starts)."""
+    return max(len(gait.parameters.get("starts") or []), 1)
 
 
 def _same_task(gait: Gait, task: CollocationTask, robot: Robot) -> bool:
@@ -169,6 +177,7 @@ def run_collocation_sweep(
     scheduler: str | None = None,
     settings: ProblemSettings = DEFAULT_SETTINGS,
     intervals: int | None = None,
+    starts: int = 1,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
 ) -> SweepResult:
@@ -176,10 +185,14 @@ def run_collocation_sweep(
 
     ``speeds`` [m/s]; ``c_P`` [W/(N m)^2]; ``mu``; ``settings`` the problem's (clearance [m],
     shortest flight [s], torque rate bound [N m/s], braking cost; its degree and nodes make
-    the Bézier warm start); ``intervals``: N of the first mesh. SweepInterrupted on Ctrl-C
-    or SIGTERM, with every finished point on disk."""
+    the Bézier warm start); ``intervals``: N of the first mesh; ``starts``: each point from
+    the Bézier optima of stance degrees D, D + 3, ..., the cheapest converged kept (a point
+    an earlier run solved from fewer starts gets only the starts it lacks). SweepInterrupted
+    on Ctrl-C or SIGTERM, with every finished point on disk."""
     if jobs < 1:
         raise BadInput(f"--jobs must be at least 1, got {jobs}")
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise BadInput(f"starts must be a positive integer, got {starts!r}")
     for v in speeds:
         check_inputs(v, c_P, mu)
     from planar_biped.collocation.optimize import check_collocation
@@ -196,7 +209,8 @@ def run_collocation_sweep(
     with locked(out):
         check_method(out, METHOD, settings_record(settings, intervals)["intervals"])
         check_folder(out, model, c_P, mu, settings)
-        template = CollocationTask(gaits[0], speeds[0], spec, c_P, mu, settings, intervals)
+        template = CollocationTask(gaits[0], speeds[0], spec, c_P, mu, settings, intervals,
+                                   starts=starts)  # fmt: skip
         return _CollocationSweep(out, model, template, speeds, gaits, progress).run(
             jobs, scheduler, figures
         )
@@ -212,7 +226,7 @@ class _CollocationSweep(SweepRun):
     def summary(self) -> None:
         t = self.template
         write_summary(self.out, self.points, t.robot, self.model, t.c_P, t.mu, self.speeds,
-                      t.settings, settings_record(t.settings, t.intervals))  # fmt: skip
+                      t.settings, settings_record(t.settings, t.intervals, t.starts))  # fmt: skip
 
     def reuse(self) -> list[CollocationTask]:
         """Take every reusable finished gait; the tasks left, slowest speeds first, the two
@@ -224,7 +238,10 @@ class _CollocationSweep(SweepRun):
                 gait, why = _reusable(self.out / "gaits" / name, self.task(g, v), self.model)
                 if why:
                     self.say(f"recomputing gaits/{name}: {why}")
-                if gait is None and not self._keep_failed(g, v):
+                if gait is not None and starts_tried(gait) < self.template.starts:
+                    todo.append(dataclasses.replace(self.task(g, v), earlier=gait.to_dict()))
+                    gait = None  # its missing starts are solved; it stays a candidate
+                elif gait is None and not self._keep_failed(g, v):
                     todo.append(self.task(g, v))
                 if gait is None:
                     continue
@@ -242,7 +259,7 @@ class _CollocationSweep(SweepRun):
         kept as the point's failure, with its reason (remove the file to solve it again)."""
         name = unconverged_name(self.names[g][v])
         failed = _failed_before(self.out / "gaits" / name, self.task(g, v), self.model)
-        if failed is None:
+        if failed is None or starts_tried(failed) < self.template.starts:
             return False
         reasons = failed.solver.get("reasons") or [failed.solver.get("status", "unknown")]
         point = self.by_key[(g, v)]
@@ -272,7 +289,7 @@ class _CollocationSweep(SweepRun):
                 result = executor.result(future)
                 interrupts.check()
                 self.record(task, result)
-                if task.warm is None and not result["converged"]:
+                if task.warm is None and task.earlier is None and not result["converged"]:
                     failed.append(task)
                 else:
                     self.computed += 1
@@ -301,7 +318,7 @@ class _CollocationSweep(SweepRun):
             if near:
                 speed = min(near, key=lambda v: (abs(v - task.speed), v))
                 warm = self.done[(task.gait, speed)].to_dict()
-                out.append(dataclasses.replace(task, warm=warm))
+                out.append(dataclasses.replace(task, warm=warm, starts=1))  # its starts failed
                 failed.remove(task)
         return out
 

@@ -153,12 +153,14 @@ def run_convergence(
     settings: list[Setting] | None = None,
     collocation: bool = True,
     collocation_speeds: tuple[float, ...] | None = None,
+    collocation_starts: int = 1,
     progress: Callable[[str], None] | None = None,
 ) -> dict:
     """Run (or resume) every setting's sweep into ``directory``/<setting>/, the collocation
     limit beside them (its crossing at ``collocation_speeds`` [m/s], default
-    :data:`~planar_biped.study.convergence_limit.LIMIT_SPEEDS`), and write convergence.json
-    and the figures; returns the document."""
+    :data:`~planar_biped.study.convergence_limit.LIMIT_SPEEDS`, each point from
+    ``collocation_starts`` Bézier optima: stance degrees 6, 9, ...), and write
+    convergence.json and the figures; returns the document."""
     out = Path(directory)
     speeds = speeds or parse_speeds(DEFAULT_CONVERGENCE_SPEEDS)
     say = progress or (lambda _line: None)
@@ -181,7 +183,8 @@ def run_convergence(
 
         doc["collocation"] = collocation_limit(
             out / "collocation", robot, c_P, say, jobs=jobs, scheduler=scheduler,
-            speeds=tuple(collocation_speeds or LIMIT_SPEEDS))  # fmt: skip
+            speeds=tuple(collocation_speeds or LIMIT_SPEEDS),
+            starts=collocation_starts)  # fmt: skip
         write_convergence(out, doc)
         doc["collocation_variants"] = {}
         for family, change in (("torque rate", {"max_torque_rate": ACTUATOR_RATE}),

@@ -33,17 +33,22 @@ def collocation_limit(
     jobs: int = 1,
     scheduler: str | None = None,
     speeds: tuple[float, ...] = LIMIT_SPEEDS,
+    starts: int = 1,
 ) -> dict:
     """{at_2: {gait: {cot, u_max, braking ...}}, reasons, transition, transition_reason,
     curves} of the collocation at ``settings`` (its torque rate bound and braking cost), on
     ``jobs`` workers or a Dask ``scheduler``; the transition only with ``crossing``, over
-    ``speeds`` [m/s] (2 m/s is always among them)."""
+    ``speeds`` [m/s] (2 m/s is always among them), each point from ``starts`` Bézier optima
+    (stance degrees D, D + 3, ...; the cheapest converged kept, every start's cot in
+    ``starts``)."""
     speeds = sorted({*speeds, PAPER_SPEED}) if crossing else [PAPER_SPEED]
     result = run_collocation_sweep(folder, speeds=speeds, gaits=["walking", "running"],
                                    robot=robot, c_P=c_P, jobs=jobs, scheduler=scheduler,
-                                   settings=settings, figures=crossing,
+                                   settings=settings, figures=crossing, starts=starts,
                                    progress=say)  # fmt: skip
-    doc: dict = {"at_2": {}, "reasons": {}, "transition": None, "transition_reason": ""}
+    doc: dict = {"at_2": {}, "reasons": {}, "transition": None, "transition_reason": "",
+                 "starts": starts,
+                 "local_optima": _local_optima(folder, result.points)}  # fmt: skip
     for gait, points in result.points.items():
         at_2 = next(p for p in points if p.speed == PAPER_SPEED)
         if not at_2.converged:
@@ -72,3 +77,17 @@ def _mesh_change(folder: Path, point) -> float | None:
 
 
 __all__ = ["LIMIT_SPEEDS", "collocation_limit"]
+
+
+def _local_optima(folder: Path, points: dict) -> dict:
+    """{gait: [[speed, [the cot of each converged start]]]}: how far apart the starts'
+    local optima lie at each converged point."""
+    out: dict = {}
+    for gait, pts in points.items():
+        rows = []
+        for p in pts:
+            if p.converged:
+                starts = load_gait(folder / str(p.gait_file)).parameters.get("starts") or []
+                rows.append([p.speed, [s["cot"] for s in starts if s["converged"]]])
+        out[gait] = rows
+    return out

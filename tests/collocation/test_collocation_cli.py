@@ -17,7 +17,6 @@ BAD = {
     "intervals for bezier": (["walking", "--intervals", "30"], "--intervals"),
     "free phase for bezier": (["walking", "--free-phase"], "--free-phase"),
     "unknown method": (["walking", "--method", "shooting"], "--method"),
-    "starts for collocation": (["walking", "--method", "collocation", "--starts", "3"], "--starts"),
     "too few intervals": (["walking", "--method", "collocation", "--intervals", "2"], "intervals"),
 }
 

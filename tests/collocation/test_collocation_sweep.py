@@ -17,7 +17,7 @@ from planar_biped.study.collocation_sweep import CollocationTask, run_collocatio
 
 BAD = {
     "cold starts": (["--method", "collocation", "--cold-starts"], "--cold-starts"),
-    "starts": (["--method", "collocation", "--starts", "3"], "--starts"),
+    "zero starts": (["--method", "collocation", "--starts", "0"], "--starts"),
     "intervals for bezier": (["--intervals", "30"], "--intervals"),
     "unknown method": (["--method", "shooting"], "--method"),
     "too few intervals": (["--method", "collocation", "--intervals", "2"], "--intervals"),
@@ -144,3 +144,38 @@ def test_an_earlier_runs_failure_is_kept_not_solved_again(tmp_path, monkeypatch)
     (point,) = result.points["walking"]
     assert not point.converged and result.computed == 0
     assert "earlier run" in point.reason and "walking_2.000.unconverged.json" in point.reason
+
+
+def test_more_starts_solve_only_the_starts_a_finished_point_lacks(tmp_path, monkeypatch):
+    """A point finished from one start, swept again with --starts 3: its gait goes to the
+    solve as ``earlier`` (only the two missing starts are solved), sweep.json records the
+    starts, and a third run (3 starts on file) solves nothing."""
+    import dataclasses
+
+    from support.gaits import optimal_gait
+
+    from planar_biped.collocation import optimize as collocation
+    from planar_biped.gait import load_gait, save_gait
+    from planar_biped.study.collocation_sweep import run_collocation_sweep
+
+    bezier = optimal_gait("walking")
+    one = dataclasses.replace(bezier, parameters={**bezier.parameters, "method": "collocation",
+                                                  "clearance": 0.02, "max_torque_rate": None,
+                                                  "braking_cost": 0.0})  # fmt: skip
+    (tmp_path / "gaits").mkdir()
+    save_gait(one, tmp_path / "gaits" / "walking_2.000.json")
+    calls = []
+
+    def fake(robot, gait, speed, *, starts=1, earlier=None, **options):
+        calls.append((starts, None if earlier is None else earlier.speed))
+        records = [{"start": f"start {k}", "converged": True, "cot": 0.1} for k in range(starts)]
+        return dataclasses.replace(earlier, parameters={**earlier.parameters, "starts": records})
+
+    monkeypatch.setattr(collocation, "optimize_collocation", fake)
+    run = dict(speeds=[2.0], gaits=["walking"], figures=False)
+    run_collocation_sweep(tmp_path, starts=3, **run)
+    assert calls == [(3, 2.0)]
+    assert len(load_gait(tmp_path / "gaits" / "walking_2.000.json").parameters["starts"]) == 3
+    assert json.loads((tmp_path / "sweep.json").read_text())["settings"]["starts"] == 3
+    result = run_collocation_sweep(tmp_path, starts=3, **run)
+    assert calls == [(3, 2.0)] and result.reused == 1
