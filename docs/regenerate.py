@@ -53,7 +53,7 @@ def _same(*names: str) -> dict[str, str]:
 
 CONVERGENCE_COMMAND = (
     "planar-biped convergence --out convergence --speeds 1.0:2.4:0.1 "
-    "--collocation-speeds 1.2:2.0:0.2 --jobs 2"
+    "--collocation-speeds 1.2:2.0:0.2 --collocation-starts 3 --jobs 2"
 )
 STUDIES = [
     Study(
@@ -187,19 +187,54 @@ def _converged_sentence(doc: dict) -> str:
         text += (
             f"; it crosses at **{t['speed']:.2f} m/s** (direct collocation, between"
             f" {t['between'][0]:g} and {t['between'][1]:g} m/s, ±{_mesh_speed_error(limit):.2f}"
-            f" m/s from its mesh rule; {_mesh_verdict(_Convergence(doc))})"
+            f" m/s from its mesh rule; {_mesh_verdict(_Convergence(doc))}; "
+            f"{_starts_clause(limit)})"
         )
         if paper:
             gap = t["speed"] - paper["speed"]
             text += (
                 f", {abs(gap):.2f} m/s {'above' if gap > 0 else 'below'} the paper's "
-                f"parametrization's and far above degrees {top - 3}-{top}': the richest model "
-                "crosses near the paper's parametrization, and the degrees between are what "
-                "move it"
+                f"parametrization's and {_beside(t['speed'], rich)} degrees {top - 3}-{top}'"
             )
     elif limit.get("transition_reason"):
         text += f"; its crossing: {limit['transition_reason']}"
     return text + "."
+
+
+def _beside(speed: float, speeds: list[float]) -> str:
+    """Where a speed lies against a range of them: "above", "below" or "within"."""
+    return "above" if speed > max(speeds) else "below" if speed < min(speeds) else "within"
+
+
+def starts_spread(limit: dict) -> float | None:
+    """The largest relative spread (max - min) / min of the converged starts' cots at one
+    point of the collocation sweep (None: no point has two converged starts)."""
+    spreads = [
+        (max(cots) - min(cots)) / min(cots)
+        for rows in (limit.get("local_optima") or {}).values()
+        for _, cots in rows
+        if len(cots) > 1
+    ]
+    return max(spreads) if spreads else None
+
+
+def _starts_clause(limit: dict) -> str:
+    """How the collocation points were started and how far apart their local optima lie."""
+    from planar_biped.collocation.optimize import START_DEGREE_STEP
+    from planar_biped.defaults import DEFAULT_DEGREE
+
+    n = limit.get("starts", 1)
+    if n < 2:
+        return (
+            f"each point from one start, the Bézier optimum of stance degree {DEFAULT_DEGREE}; "
+            "the collocation NLP has other local optima (`--collocation-starts`)"
+        )
+    degrees = ", ".join(str(DEFAULT_DEGREE + START_DEGREE_STEP * k) for k in range(n))
+    spread = starts_spread(limit)
+    text = f"each point the cheapest of {n} starts, the Bézier optima of stance degrees {degrees}"
+    if spread is not None:
+        text += f", whose local optima lie up to {_pct(spread, '.1f')} apart"
+    return text
 
 
 def _mesh_speed_error(limit: dict) -> float:
@@ -820,7 +855,8 @@ def _limit_transition_text(c: _Convergence) -> str:
     grid = c.limit_grid()
     return (
         f"**{t['speed']:.3f} m/s** by direct collocation (between {lo:g} and {hi:g} m/s of its "
-        f"{grid[0]:.1f}{DASH}{grid[-1]:.1f} m/s grid); {_mesh_verdict(c)}"
+        f"{grid[0]:.1f}{DASH}{grid[-1]:.1f} m/s grid); {_mesh_verdict(c)}; "
+        f"{_starts_clause(c.limit)}"
     )
 
 
@@ -1050,7 +1086,8 @@ def standing_block() -> str:
             ". The collocation limit, which bounds every degree, gives the parametrization-free "
             f"{'number' if sure else 'estimate'}: **{t['speed']:.2f} m/s** (between "
             f"{t['between'][0]:g} and {t['between'][1]:g} m/s; {_mesh_verdict(c)}"
-            + (", so it is converged in the mesh)" if sure else ", so it is an estimate)")
+            + (", so it is converged in the mesh" if sure else ", so it is an estimate")
+            + f"; {_starts_clause(limit)})"
             + (f", and {gap_text}" if gap_text else "")
             + "."
         )

@@ -201,9 +201,16 @@ def optimize_collocation(
         if k == 0 and warm_start is not None:
             start, label = warm_start, "the given warm start"
         else:
-            degree_settings = dataclasses.replace(settings, degree=degree)
-            start = _bezier_start(spec, gait, speed, degree_settings, c_P, mu)
             label = f"Bézier optimum, stance degree {degree}"
+            degree_settings = dataclasses.replace(settings, degree=degree)
+            try:
+                start = _bezier_start(spec, gait, speed, degree_settings, c_P, mu)
+            except OptimizationFailed as exc:  # no start of that degree: the others stand
+                if not outcomes:
+                    raise
+                records.append({"start": label, "start_cot": None, "converged": False,
+                                "cot": None, "reason": str(exc)})  # fmt: skip
+                continue
         outcomes.append((label, start.metrics["cot"], _from_start(search, start, *mesh_options)))
         records.append(_start_record(*outcomes[-1]))
     converged = [o for o in outcomes if o[2].converged]

@@ -98,3 +98,21 @@ def test_two_real_starts_on_a_coarse_mesh_keep_the_cheaper():
     assert all(r["converged"] for r in records)
     assert gait.metrics["cot"] == min(r["cot"] for r in records)
     assert records[1]["start_cot"] < records[0]["start_cot"]  # degree 9's Bézier is cheaper
+
+
+def test_a_start_without_a_bezier_optimum_is_recorded_and_the_others_stand(monkeypatch):
+    """The degree-9 Bézier start fails outright (no best point): recorded as not converged,
+    with its reason, and the degree-6 and degree-12 starts decide."""
+    _fake_solves(monkeypatch, {6: (0.120, True), 12: (0.115, True)})
+    real = collocation._bezier_start
+
+    def no_degree_9(spec, gait, speed, settings, c_P, mu):
+        if settings.degree == 9:
+            raise OptimizationFailed("no converged walking gait at 2.0 m/s: test", best=None)
+        return real(spec, gait, speed, settings, c_P, mu)
+
+    monkeypatch.setattr(collocation, "_bezier_start", no_degree_9)
+    gait = collocation.optimize_collocation(gait="walking", speed=2.0, starts=3)
+    assert gait.metrics["cot"] == 0.115
+    failed = gait.parameters["starts"][1]
+    assert failed["converged"] is False and "no converged walking gait" in failed["reason"]
