@@ -53,7 +53,7 @@ def _same(*names: str) -> dict[str, str]:
 
 CONVERGENCE_COMMAND = (
     "planar-biped convergence --out convergence --speeds 1.0:2.4:0.1 "
-    "--collocation-speeds 1.2:2.0:0.2 --collocation-starts 3 --jobs 2"
+    "--collocation-speeds 1.4:2.0:0.2 --collocation-starts 3 --jobs 2"
 )
 STUDIES = [
     Study(
@@ -963,12 +963,15 @@ def _braking_row(c: _Convergence) -> tuple[str, str, str]:
     for gait in (g for g in ("walking", "running") if g in free and g in bounded):
         a, b = bounded[gait]["cot"], free[gait]["cot"]
         keeps = abs(a / b - 1) <= MESH_TOLERANCE
+        starts = (c.limit.get("starts", 1), (c.variants.get("torque rate") or {}).get("starts", 1))
         text += (
             f" The {gait} collocation "
             + ("keeps its cot" if keeps else f"pays {_pct(a / b - 1, '.2f')} more")
             + f" ({a:.4f} against {b:.4f}) under a {_sci(ACTUATOR_RATE, 0)} N m/s torque rate "
             "bound"
-        )
+            + ("" if starts[0] == starts[1] else
+               f" (from {starts[1]} start against the free optimum's {starts[0]})")
+        )  # fmt: skip
     return (
         f"Is the gain beyond degree {c.paper} bought with braking or torque spikes?",
         text,
@@ -1153,7 +1156,8 @@ def _unfinished(c: _Convergence) -> list[str]:
     ):
         solved = sum(len(p) for p in (c.limit.get("curves") or {}).values()) or len(c.limit["at_2"])
         out.append(
-            f"the collocation's own crossing ({2 * len(LIMIT_SPEEDS) - solved} more solves, "
+            f"the collocation's own crossing "
+            f"({2 * len(c.limit.get('speeds') or LIMIT_SPEEDS) - solved} more solves, "
             "minutes each)"
         )
     missing: dict[str, list[str]] = {}
@@ -1185,10 +1189,11 @@ def limit_block() -> str:
     if c.limit.get("curves"):
         from planar_biped.study.convergence_limit import LIMIT_SPEEDS
 
-        grid = c.limit_grid()
+        grid = c.limit.get("speeds") or c.limit_grid()
+        points = 2 * len(c.limit.get("speeds") or LIMIT_SPEEDS)
         solved = sum(len(p) for p in c.limit["curves"].values())
         intro = (
-            f"It solved {solved} of the {2 * len(LIMIT_SPEEDS)} points of its collocation "
+            f"It solved {solved} of the {points} points of its collocation "
             f"sweep (`convergence/collocation/`, {grid[0]:.1f}{DASH}{grid[-1]:.1f} m/s)"
             + (" before this run was stopped for time" if stopped else "")
             + "; the lines above, the figure and the table below summarize its gait files "
@@ -1250,20 +1255,24 @@ def _spikes(c: _Convergence, efforts, bound: float, k: float, tolerance: float) 
         f"{' and '.join(format(high[g]['u_max'], '.0f') for g in gaits)} N m, "
         f"{' and '.join(_sci(high[g]['torque_rate_max']) for g in gaits)} N m/s)."
     )
-    rate = (c.variants.get("torque rate") or {}).get("at_2", {})
+    variant = c.variants.get("torque rate") or {}
+    rate = variant.get("at_2", {})
+    spread = starts_spread(c.limit)
+    fewer = variant.get("starts", 1) < c.limit.get("starts", 1)
     same = True
     for gait in (g for g in gaits if g in rate):
         v, free = rate[gait], at_2[gait]["cot"]
         change = abs(v["cot"] / free - 1)
         same = same and change <= tolerance
+        # a variant solved from fewer starts than the free optimum, dearer by less than the
+        # starts' spread: the difference may be the start's, not the bound's
+        open_ = change > tolerance and fewer and spread is not None and change <= spread
+        lead = ("The gain is not bought with those spikes" if change <= tolerance
+                else "Whether part of the gain is bought with those spikes is open" if open_
+                else "Part of the gain is bought with those spikes")  # fmt: skip
         text += (
-            (
-                " **The gain is not bought with those spikes:**"
-                if change <= tolerance
-                else " **Part of the gain is bought with those spikes:**"
-            )
-            + f" the {gait} collocation with the torque rate bounded by {_sci(bound, 0)} N m/s "
-            f"costs {v['cot']:.4f}, "
+            f" **{lead}:** the {gait} collocation with the torque rate bounded by "
+            f"{_sci(bound, 0)} N m/s costs {v['cot']:.4f}, "
             + (
                 "the same as the free one within its mesh rule"
                 if change <= tolerance
@@ -1274,6 +1283,10 @@ def _spikes(c: _Convergence, efforts, bound: float, k: float, tolerance: float) 
             + (
                 ", so the spikes are one of many equally cheap ways through a flat optimum."
                 if change <= tolerance
+                else f", but from one start against the free optimum's "
+                f"{c.limit.get('starts', 1)}, whose local optima lie up to {_pct(spread, '.1f')} "
+                "apart."
+                if open_
                 else "."
             )
         )

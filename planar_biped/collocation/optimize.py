@@ -195,6 +195,30 @@ def optimize_collocation(
     started = time.perf_counter()
     search = _Search(spec, options, {"speed": speed, "c_P": c_P, "mu": mu}, max_iterations)
     mesh_options = (intervals, refinements, tolerance, max_intervals, check_mesh)
+    records, outcomes = _starts(search, gait, settings, warm_start, earlier, starts,
+                                mesh_options)  # fmt: skip
+    converged = [o for o in outcomes if o[2].converged]
+    label, start_cot, result = min(converged, key=lambda o: o[2].metrics["cot"],
+                                   default=outcomes[0])  # fmt: skip
+    solver = {**result.solver, "total_time": time.perf_counter() - started,
+              "warm_start_cot": start_cot}  # fmt: skip
+    record = {"start": label, "starts": records}
+    parameters = {**result.parameters, **jsonable(record)}
+    result = dataclasses.replace(result, solver=solver, parameters=parameters)
+    if not result.converged:
+        reasons = "; ".join(result.solver.get("reasons", [])[:3]) or result.solver["status"]
+        raise OptimizationFailed(
+            f"no converged {gait} collocation at {speed} m/s: {reasons}", best=result
+        )
+    return result
+
+
+def _starts(search, gait: str, settings: ProblemSettings, warm_start, earlier, starts: int,
+            mesh_options: tuple) -> tuple[list[dict], list[tuple]]:  # fmt: skip
+    """(every start's record, the (label, start cot, gait) of each solved start) of a
+    multi-start: ``earlier``'s starts, then the Bézier optima of stance degrees D + 3 k."""
+    spec, params = search.spec, search.params
+    speed, c_P, mu = params["speed"], params["c_P"], params["mu"]
     records, outcomes = _earlier_starts(earlier)
     for k in range(len(records), starts):
         degree = settings.degree + START_DEGREE_STEP * k
@@ -213,20 +237,7 @@ def optimize_collocation(
                 continue
         outcomes.append((label, start.metrics["cot"], _from_start(search, start, *mesh_options)))
         records.append(_start_record(*outcomes[-1]))
-    converged = [o for o in outcomes if o[2].converged]
-    label, start_cot, result = min(converged, key=lambda o: o[2].metrics["cot"],
-                                   default=outcomes[0])  # fmt: skip
-    solver = {**result.solver, "total_time": time.perf_counter() - started,
-              "warm_start_cot": start_cot}  # fmt: skip
-    record = {"start": label, "starts": records}
-    parameters = {**result.parameters, **jsonable(record)}
-    result = dataclasses.replace(result, solver=solver, parameters=parameters)
-    if not result.converged:
-        reasons = "; ".join(result.solver.get("reasons", [])[:3]) or result.solver["status"]
-        raise OptimizationFailed(
-            f"no converged {gait} collocation at {speed} m/s: {reasons}", best=result
-        )
-    return result
+    return records, outcomes
 
 
 def _start_record(label: str, start_cot: float | None, result: Gait) -> dict:

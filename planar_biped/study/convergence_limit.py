@@ -47,7 +47,7 @@ def collocation_limit(
                                    settings=settings, figures=crossing, starts=starts,
                                    progress=say)  # fmt: skip
     doc: dict = {"at_2": {}, "reasons": {}, "transition": None, "transition_reason": "",
-                 "starts": starts,
+                 "speeds": speeds, "starts": starts,
                  "local_optima": _local_optima(folder, result.points)}  # fmt: skip
     for gait, points in result.points.items():
         at_2 = next(p for p in points if p.speed == PAPER_SPEED)
