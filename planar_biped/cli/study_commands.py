@@ -69,7 +69,6 @@ def sweep(args: argparse.Namespace) -> int:
 
 def _check_sweep_method(args: argparse.Namespace) -> None:
     """BadInput for a sweep option that has no meaning for ``--method``."""
-
     if args.method == "bezier":
         if args.intervals is not None:
             raise BadInput("--intervals has no meaning for --method bezier (use --method "

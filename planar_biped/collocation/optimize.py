@@ -10,8 +10,8 @@ in its parameters (``cot_N``, ``cot_2N``, ``mesh_change``: the mesh rule of DESI
 never returned as optimal: OptimizationFailed carries it as ``.best``.
 
 The NLP is not convex (eq. 6's u qdot, and the braking arcs that max(., 0) makes free): from
-different starts IPOPT reaches local optima a few per cent apart (walking at 2 m/s from the
-Bézier optima of stance degrees 6, 9 and 12: cot 0.1122, 0.1115, 0.1132). ``starts`` = K solves
+different starts IPOPT reaches local optima a few per cent apart (docs/convergence.md gives
+their spread over the convergence study's collocation points). ``starts`` = K solves
 from the Bézier optima of stance degrees D, D + 3, ..., D + 3 (K - 1) and keeps the cheapest
 converged gait; its ``starts`` parameter lists every start's outcome.
 """

@@ -6,8 +6,10 @@ that speed (its own warm start: a collocation solve is long, a continuation chai
 the speeds one after another), run by the same :class:`~planar_biped.study.executor.
 Executor` as the Bézier sweep (this process, ``--jobs`` local workers or a Dask cluster).
 A point that does not converge from the Bézier optimum is solved once more from the
-nearest converged collocation gait of its kind (a continuation in speed). The folder is a
-sweep folder (``gaits/``, ``sweep.json``, ``sweep.csv``, ``table1.md``, the
+nearest converged collocation gait of its kind (a continuation in speed). With ``starts`` K
+each point is solved from the Bézier optima of stance degrees D, D + 3, ... and keeps the
+cheapest converged gait; a folder swept again with more starts gets only the missing ones.
+The folder is a sweep folder (``gaits/``, ``sweep.json``, ``sweep.csv``, ``table1.md``, the
 figures; :mod:`planar_biped.study.results`) whose ``sweep.json`` settings say
 ``"method": "collocation"`` and the first mesh's interval count; a Bézier sweep and a
 collocation sweep never share a folder. A finished point is written at once (atomically) and

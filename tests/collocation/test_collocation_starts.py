@@ -1,8 +1,8 @@
 """``optimize_collocation(starts=K)``: solves from the Bézier optima of stance degrees D, D + 3,
 ... and keeps the cheapest converged gait, every start's outcome in its parameters.
 
-The collocation NLP is not convex: from the Bézier optima of stance degrees 6, 9 and 12, walking
-at 2 m/s reaches cot 0.1122, 0.1115 and 0.1132, so which start was kept must be on record.
+The collocation NLP is not convex: from the Bézier optima of stance degrees 6, 9 and 12 it
+reaches local optima a few per cent apart, so which start was kept must be on record.
 """
 
 from __future__ import annotations
